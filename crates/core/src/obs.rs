@@ -1,0 +1,153 @@
+//! Observation types: one receiver's epoch, per satellite its signals keyed by RINEX-3 code.
+
+use crate::{CoreError, GpsTime, SatId};
+use std::fmt;
+
+/// A RINEX-3 observation code: type letter (`C` code, `L` phase, `D` Doppler, `S` signal strength),
+/// band digit and attribute, e.g. `C1C`, `L2W`. Stored as three ASCII bytes (no allocation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
+pub struct ObsCode(pub [u8; 3]);
+
+/// What an observation code measures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ObsKind {
+    /// Pseudorange, m.
+    Code,
+    /// Carrier phase, cycles.
+    Phase,
+    /// Doppler, Hz.
+    Doppler,
+    /// Carrier-to-noise density, dB-Hz.
+    Snr,
+}
+
+impl ObsCode {
+    /// Constructs from a string such as `"C1C"`.
+    pub fn new(s: &str) -> Result<Self, CoreError> {
+        let b = s.as_bytes();
+        if b.len() != 3 || !matches!(b[0], b'C' | b'L' | b'D' | b'S') || !b[1].is_ascii_digit() || !b[2].is_ascii_alphanumeric() {
+            return Err(CoreError::InvalidObsCode(s.to_string()));
+        }
+        Ok(ObsCode([b[0], b[1], b[2]]))
+    }
+    /// What it measures.
+    pub fn kind(self) -> ObsKind {
+        match self.0[0] {
+            b'C' => ObsKind::Code,
+            b'L' => ObsKind::Phase,
+            b'D' => ObsKind::Doppler,
+            _ => ObsKind::Snr,
+        }
+    }
+    /// The band digit as an ASCII byte (`b'1'`, `b'2'`, `b'5'`, ...).
+    pub fn band(self) -> u8 {
+        self.0[1]
+    }
+    /// The tracking attribute as an ASCII byte (`b'C'`, `b'W'`, ...).
+    pub fn attribute(self) -> u8 {
+        self.0[2]
+    }
+    /// The code as a `&str`.
+    pub fn as_str(&self) -> &str {
+        std::str::from_utf8(&self.0).unwrap_or("???")
+    }
+}
+
+impl fmt::Display for ObsCode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One observed value with its RINEX flags.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ObsValue {
+    /// The value: m (code), cycles (phase), Hz (Doppler), dB-Hz (SNR).
+    pub value: f64,
+    /// Loss-of-lock indicator (bit 0: slip possible; bit 1: half-cycle ambiguity), if given.
+    pub lli: Option<u8>,
+    /// Signal-strength indicator 1–9, if given.
+    pub snr: Option<u8>,
+}
+
+/// One satellite's observations at an epoch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SatObs {
+    /// The satellite.
+    pub sat: SatId,
+    /// Its signals, keyed by RINEX-3 code (a short vector: a handful of codes per satellite).
+    pub signals: Vec<(ObsCode, ObsValue)>,
+}
+
+impl SatObs {
+    /// The value of one code, if observed.
+    pub fn get(&self, code: ObsCode) -> Option<&ObsValue> {
+        self.signals.iter().find(|(c, _)| *c == code).map(|(_, v)| v)
+    }
+    /// The first observed code of `kind` on `band` whose attribute is in `attributes` (in that priority order).
+    pub fn find(&self, kind: u8, band: u8, attributes: &[u8]) -> Option<(ObsCode, &ObsValue)> {
+        attributes.iter().find_map(|&a| {
+            let code = ObsCode([kind, band, a]);
+            self.get(code).map(|v| (code, v))
+        })
+    }
+}
+
+/// RINEX epoch flag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum EpochFlag {
+    /// 0: OK.
+    Ok,
+    /// 1: power failure since the previous epoch.
+    PowerFailure,
+    /// 2–5: event records (antenna moving, new site, header information, external event).
+    Event(u8),
+    /// 6: cycle-slip records.
+    CycleSlip,
+}
+
+impl EpochFlag {
+    /// From the RINEX digit.
+    pub fn from_digit(d: u8) -> Self {
+        match d {
+            0 => EpochFlag::Ok,
+            1 => EpochFlag::PowerFailure,
+            6 => EpochFlag::CycleSlip,
+            n => EpochFlag::Event(n),
+        }
+    }
+}
+
+/// One receiver's observation epoch.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ObsEpoch {
+    /// Time tag as written in the file (receiver time, read as GPST).
+    pub time: GpsTime,
+    /// Epoch flag.
+    pub flag: EpochFlag,
+    /// Receiver clock offset written in the file, s, if any.
+    pub clock_offset_s: Option<f64>,
+    /// Satellites observed, sorted by [`SatId`].
+    pub sats: Vec<SatObs>,
+}
+
+impl ObsEpoch {
+    /// The observations of one satellite, if present (binary search: `sats` is sorted).
+    pub fn sat(&self, sat: SatId) -> Option<&SatObs> {
+        self.sats.binary_search_by(|s| s.sat.cmp(&sat)).ok().map(|i| &self.sats[i])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn codes() {
+        let c = ObsCode::new("L2W").unwrap();
+        assert_eq!(c.kind(), ObsKind::Phase);
+        assert_eq!(c.band(), b'2');
+        assert_eq!(c.to_string(), "L2W");
+        assert!(ObsCode::new("X1").is_err());
+        assert!(ObsCode::new("Q1C").is_err());
+    }
+}

@@ -1,0 +1,1 @@
+//! rtkwave-differencing (under construction).

@@ -1,0 +1,1 @@
+//! rtkwave-kalman (under construction).

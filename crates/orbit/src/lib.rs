@@ -1,0 +1,1 @@
+//! rtkwave-orbit (under construction).

@@ -1,0 +1,1 @@
+//! rtkwave-rinex-io (under construction).

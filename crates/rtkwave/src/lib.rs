@@ -1,0 +1,1 @@
+//! rtkwave umbrella (under construction).

@@ -1,0 +1,1 @@
+//! rtkwave-sim (under construction).

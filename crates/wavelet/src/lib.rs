@@ -1,0 +1,1 @@
+//! rtkwave-wavelet (under construction).
