@@ -51,7 +51,13 @@ impl Geodetic {
             v = WGS84_A_M / (1.0 - e2 * sinp * sinp).sqrt();
             z = p.z + v * e2 * sinp;
         }
-        let lat = if r2 > 1e-12 { (z / r2.sqrt()).atan() } else if p.z > 0.0 { std::f64::consts::FRAC_PI_2 } else { -std::f64::consts::FRAC_PI_2 };
+        let lat = if r2 > 1e-12 {
+            (z / r2.sqrt()).atan()
+        } else if p.z > 0.0 {
+            std::f64::consts::FRAC_PI_2
+        } else {
+            -std::f64::consts::FRAC_PI_2
+        };
         let lon = if r2 > 1e-12 { p.y.atan2(p.x) } else { 0.0 };
         Geodetic { lat_rad: lat, lon_rad: lon, height_m: (r2 + z * z).sqrt() - v }
     }

@@ -19,7 +19,7 @@ pub mod sat;
 pub mod time;
 
 pub use coords::{Ecef, Enu, Geodetic};
-pub use nav::GpsEphemeris;
+pub use nav::{GpsEphemeris, KlobucharParams, SatState};
 pub use obs::{EpochFlag, ObsCode, ObsEpoch, ObsValue, SatObs};
 pub use sat::{Constellation, SatId};
 pub use time::GpsTime;

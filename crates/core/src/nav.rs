@@ -63,3 +63,30 @@ pub struct GpsEphemeris {
     /// Fit interval, hours (0 in the file means 4 h).
     pub fit_interval_h: f64,
 }
+
+/// Klobuchar ionosphere coefficients broadcast in the GPS navigation message (IS-GPS-200 §20.3.3.5.2.5),
+/// as the navigation file header carries them (`ION ALPHA` / `ION BETA`, or `IONOSPHERIC CORR GPSA/GPSB`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct KlobucharParams {
+    /// α0..α3: s, s/semicircle, s/semicircle², s/semicircle³.
+    pub alpha: [f64; 4],
+    /// β0..β3: s, s/semicircle, s/semicircle², s/semicircle³.
+    pub beta: [f64; 4],
+}
+
+/// A satellite's state at signal emission, ECEF at the emission time (the Earth-rotation correction during
+/// the signal's flight is applied by the consumer, which knows the receiver). Produced by `rtkwave-orbit`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SatState {
+    /// Satellite.
+    pub sat: SatId,
+    /// Position, ECEF m.
+    pub pos_m: crate::Ecef,
+    /// Velocity, ECEF m/s.
+    pub vel_m_s: crate::Ecef,
+    /// Satellite clock bias including the relativistic term, s (subtract T_GD for single-frequency L1 use as
+    /// the producer documents).
+    pub clock_bias_s: f64,
+    /// Satellite clock drift, s/s.
+    pub clock_drift: f64,
+}

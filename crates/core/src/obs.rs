@@ -25,7 +25,11 @@ impl ObsCode {
     /// Constructs from a string such as `"C1C"`.
     pub fn new(s: &str) -> Result<Self, CoreError> {
         let b = s.as_bytes();
-        if b.len() != 3 || !matches!(b[0], b'C' | b'L' | b'D' | b'S') || !b[1].is_ascii_digit() || !b[2].is_ascii_alphanumeric() {
+        if b.len() != 3
+            || !matches!(b[0], b'C' | b'L' | b'D' | b'S')
+            || !b[1].is_ascii_digit()
+            || !b[2].is_ascii_alphanumeric()
+        {
             return Err(CoreError::InvalidObsCode(s.to_string()));
         }
         Ok(ObsCode([b[0], b[1], b[2]]))
