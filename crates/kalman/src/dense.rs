@@ -1,0 +1,197 @@
+//! Preallocated dense storage and the few faer kernels the filter needs (sequential, `Par::Seq`).
+//!
+//! Every matrix lives in a `Vec<f64>` sized once for the maximum dimension and is viewed column-major with a
+//! fixed column stride, so a dimension change (an ambiguity added or removed) never reallocates.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch, LltRegularization};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+use crate::error::{KalmanError, Result};
+
+/// A column-major matrix buffer with a fixed capacity `rows_max × cols_max` (column stride `rows_max`).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Buf {
+    data: Vec<f64>,
+    stride: usize,
+    cols_max: usize,
+}
+
+impl Buf {
+    pub(crate) fn new(rows_max: usize, cols_max: usize) -> Self {
+        let stride = rows_max.max(1);
+        Self { data: vec![0.0; stride * cols_max.max(1)], stride, cols_max: cols_max.max(1) }
+    }
+
+    #[inline]
+    pub(crate) fn rows_max(&self) -> usize {
+        self.stride
+    }
+
+    #[inline]
+    pub(crate) fn cols_max(&self) -> usize {
+        self.cols_max
+    }
+
+    /// View of the leading `rows × cols` block.
+    #[inline]
+    pub(crate) fn view(&self, rows: usize, cols: usize) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice_with_stride(&self.data, rows, cols, self.stride)
+    }
+
+    /// Mutable view of the leading `rows × cols` block.
+    #[inline]
+    pub(crate) fn view_mut(&mut self, rows: usize, cols: usize) -> MatMut<'_, f64> {
+        MatMut::from_column_major_slice_with_stride_mut(&mut self.data, rows, cols, self.stride)
+    }
+
+    #[inline]
+    pub(crate) fn get(&self, i: usize, j: usize) -> f64 {
+        self.data[i + j * self.stride]
+    }
+
+    #[inline]
+    pub(crate) fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.data[i + j * self.stride] = v;
+    }
+
+    #[inline]
+    pub(crate) fn add(&mut self, i: usize, j: usize, v: f64) {
+        self.data[i + j * self.stride] += v;
+    }
+
+    /// Column `j`, rows `0..rows`.
+    #[inline]
+    pub(crate) fn col(&self, j: usize, rows: usize) -> &[f64] {
+        &self.data[j * self.stride..j * self.stride + rows]
+    }
+
+    /// Mutable column `j`, rows `0..rows`.
+    #[inline]
+    pub(crate) fn col_mut(&mut self, j: usize, rows: usize) -> &mut [f64] {
+        &mut self.data[j * self.stride..j * self.stride + rows]
+    }
+
+    /// Zeroes the leading `rows × cols` block.
+    pub(crate) fn zero(&mut self, rows: usize, cols: usize) {
+        for j in 0..cols {
+            self.col_mut(j, rows).fill(0.0);
+        }
+    }
+
+    /// Copies the leading `rows × cols` block of `src` (any strides) into this buffer.
+    pub(crate) fn copy_from(&mut self, src: MatRef<'_, f64>) {
+        let (rows, cols) = (src.nrows(), src.ncols());
+        for j in 0..cols {
+            let dst = self.col_mut(j, rows);
+            for (i, d) in dst.iter_mut().enumerate() {
+                *d = src[(i, j)];
+            }
+        }
+    }
+
+    /// Replaces the leading `n × n` block by its symmetric part (A + Aᵀ)/2.
+    pub(crate) fn symmetrise(&mut self, n: usize) {
+        for j in 0..n {
+            for i in (j + 1)..n {
+                let s = 0.5 * (self.get(i, j) + self.get(j, i));
+                self.set(i, j, s);
+                self.set(j, i, s);
+            }
+        }
+    }
+
+    /// Checks the leading `rows × cols` block for NaN / infinity.
+    pub(crate) fn check_finite(&self, what: &'static str, rows: usize, cols: usize) -> Result<()> {
+        for j in 0..cols {
+            if let Some(i) = self.col(j, rows).iter().position(|v| !v.is_finite()) {
+                return Err(KalmanError::NonFinite { what, index: i * cols + j });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `dst = a · b` (or `dst += a · b` with `accumulate`), sequential.
+#[inline]
+pub(crate) fn gemm(dst: MatMut<'_, f64>, accumulate: bool, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64) {
+    let accum = if accumulate { Accum::Add } else { Accum::Replace };
+    matmul(dst, accum, a, b, alpha, Par::Seq);
+}
+
+/// Checks every entry of a matrix view for NaN / infinity.
+pub(crate) fn check_finite_view(what: &'static str, a: MatRef<'_, f64>) -> Result<()> {
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            if !a[(i, j)].is_finite() {
+                return Err(KalmanError::NonFinite { what, index: i * a.ncols() + j });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Cholesky factorisation workspace: `A = L Lᵀ` in place (lower triangle), faer's LLᵀ with no regularisation.
+pub(crate) struct Cholesky {
+    mem: MemBuffer,
+}
+
+impl core::fmt::Debug for Cholesky {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Cholesky").field("scratch_bytes", &self.mem.len()).finish()
+    }
+}
+
+impl Cholesky {
+    pub(crate) fn new(n_max: usize) -> Self {
+        let req = cholesky_in_place_scratch::<f64>(n_max.max(1), Par::Seq, Default::default());
+        Self { mem: MemBuffer::new(req) }
+    }
+
+    /// Factorises the leading `n × n` block of `a` in place; on return its lower triangle holds L.
+    ///
+    /// A non-positive (or NaN) pivot is reported as [`KalmanError::NotPositiveDefinite`] naming `matrix`.
+    pub(crate) fn factor(&mut self, a: &mut Buf, n: usize, matrix: &'static str) -> Result<()> {
+        if n == 0 {
+            return Ok(());
+        }
+        // faer compares pivots with `<= 0`, which lets a NaN through: check the diagonal first.
+        for i in 0..n {
+            let d = a.get(i, i);
+            if !(d > 0.0) || !d.is_finite() {
+                return Err(KalmanError::NotPositiveDefinite { matrix, pivot: i, dim: n });
+            }
+        }
+        let stack = MemStack::new(&mut self.mem);
+        let res =
+            cholesky_in_place(a.view_mut(n, n), LltRegularization::default(), Par::Seq, stack, Default::default());
+        match res {
+            Ok(_) => {
+                for i in 0..n {
+                    let d = a.get(i, i);
+                    if !(d > 0.0) || !d.is_finite() {
+                        return Err(KalmanError::NotPositiveDefinite { matrix, pivot: i, dim: n });
+                    }
+                }
+                Ok(())
+            }
+            Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
+                Err(KalmanError::NotPositiveDefinite { matrix, pivot: index, dim: n })
+            }
+        }
+    }
+}
+
+/// Solves `L Lᵀ X = B` in place for X, with L the lower Cholesky factor in the leading `n × n` block of `l`.
+pub(crate) fn cholesky_solve(l: &Buf, n: usize, rhs: MatMut<'_, f64>) {
+    let lv = l.view(n, n);
+    let mut rhs = rhs;
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(lv, rhs.as_mut(), Par::Seq);
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(lv.transpose(), rhs.as_mut(), Par::Seq);
+}
+
+/// Solves `L X = B` in place (forward substitution only).
+pub(crate) fn lower_solve(l: &Buf, n: usize, rhs: MatMut<'_, f64>) {
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.view(n, n), rhs, Par::Seq);
+}

@@ -1,0 +1,446 @@
+//! LAMBDA integer least squares: ǎ = argmin_{z ∈ Zⁿ} (â − z)ᵀ Q_â⁻¹ (â − z).
+//!
+//! Teunissen (1995, *J. Geodesy* 70:65–82) with the modified search of Chang, Yang & Zhou (2005, MLAMBDA,
+//! *J. Geodesy* 79:552–565), in the formulation of de Jonge & Tiberius (1996, LGR-12):
+//!
+//! 1. Q_â = Lᵀ D L, L unit lower triangular, D diagonal ([`ltdl`]).
+//! 2. Integer Gauss transformations (|L_ij| ≤ ½ after rounding) and neighbour permutations whenever
+//!    D_j + L²_{j+1,j} D_{j+1} < D_{j+1} give a unimodular Z with ẑ = Zᵀâ and Q_ẑ = ZᵀQ_âZ = Lᵀ D L (new L, D)
+//!    nearly diagonal and D nearly sorted (an LLL-type reduction).
+//! 3. Depth-first search from the last component with Schnorr–Euchner zig-zag enumeration around the
+//!    conditional estimates ẑ_{i|I} = ẑ_i + Σ_{j>i} L_{ji}(z_j − ẑ_{j|J}), shrinking the ellipsoid to the
+//!    second-best squared norm found (MLAMBDA), for the two best candidates.
+//! 4. Back-transformation ǎ = Z⁻ᵀ ž. Z⁻ᵀ is tracked alongside Z (each Gauss step G = I − μ e_i e_jᵀ gives
+//!    Z⁻ᵀ ← Z⁻ᵀ (I + μ e_j e_iᵀ)), so the candidates are exact integers without a linear solve.
+//!
+//! Reported: the squared norms q₁ ≤ q₂, the ratio q₂/q₁ (Euler & Schaffrin 1991 ratio test; capped at
+//! [`RATIO_MAX`] as RTKLIB does), and the bootstrapped success rate P_s = Π_i (2Φ(1/(2√d_i)) − 1) of the
+//! decorrelated conditional variances d_i (Teunissen 1998), a sharp lower bound of the ILS success rate.
+//!
+//! All buffers are preallocated for `n_max`; [`Lambda::solve`] does not allocate.
+
+use faer::MatRef;
+
+use crate::dense::Buf;
+use crate::error::{check_finite, KalmanError, Result};
+use crate::stats::normal_cdf;
+
+/// Upper bound reported for the ratio q₂/q₁ (RTKLIB caps its output ratio at 999.9 as well).
+pub const RATIO_MAX: f64 = 999.9;
+
+/// Summary of one integer least-squares solution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IlsSummary {
+    /// Number of ambiguities.
+    pub n: usize,
+    /// Squared norms ‖â − ǎ_k‖²_Q of the best (k = 0) and second-best (k = 1) candidates.
+    pub squared_norms: [f64; 2],
+    /// Ratio q₂/q₁ (≥ 1; capped at [`RATIO_MAX`]).
+    pub ratio: f64,
+    /// Bootstrapped success rate of the decorrelated ambiguities, P_s = Π (2Φ(1/(2√d_i)) − 1).
+    pub bootstrap_success_rate: f64,
+    /// Search iterations spent.
+    pub iterations: usize,
+}
+
+/// Bootstrapped success rate P_s = Π_i (2Φ(1/(2√d_i)) − 1) for conditional variances d_i (cycles²).
+pub fn bootstrap_success_rate(conditional_variances: &[f64]) -> f64 {
+    conditional_variances.iter().map(|&d| 2.0 * normal_cdf(0.5 / d.sqrt()) - 1.0).product()
+}
+
+/// LAMBDA solver with preallocated buffers.
+#[derive(Debug, Clone)]
+pub struct Lambda {
+    n: usize,
+    max_iterations: usize,
+    l: Buf,
+    d: Vec<f64>,
+    z: Buf,
+    w: Buf,
+    zhat: Vec<f64>,
+    s: Buf,
+    dist: Vec<f64>,
+    zb: Vec<f64>,
+    zc: Vec<f64>,
+    step: Vec<f64>,
+    cand: Buf,
+    fixed: Buf,
+}
+
+impl Lambda {
+    /// Solver for up to `n_max` ambiguities; the search gives up after `max_iterations` steps.
+    pub fn with_capacity(n_max: usize, max_iterations: usize) -> Self {
+        let n = n_max.max(1);
+        Self {
+            n: 0,
+            max_iterations,
+            l: Buf::new(n, n),
+            d: vec![0.0; n],
+            z: Buf::new(n, n),
+            w: Buf::new(n, n),
+            zhat: vec![0.0; n],
+            s: Buf::new(n, n),
+            dist: vec![0.0; n],
+            zb: vec![0.0; n],
+            zc: vec![0.0; n],
+            step: vec![0.0; n],
+            cand: Buf::new(n, 2),
+            fixed: Buf::new(n, 2),
+        }
+    }
+
+    /// Capacity (maximum n).
+    pub fn capacity(&self) -> usize {
+        self.d.len()
+    }
+
+    /// Solves the ILS problem for float ambiguities `a_hat` (cycles) with covariance `q` (n × n, cycles²,
+    /// symmetric positive definite; the symmetric part is used).
+    pub fn solve(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<IlsSummary> {
+        let n = a_hat.len();
+        if n == 0 {
+            return Err(KalmanError::DimensionMismatch {
+                what: "LAMBDA ambiguity count (must be >= 1)",
+                expected: 1,
+                got: 0,
+            });
+        }
+        if n > self.capacity() {
+            return Err(KalmanError::CapacityExceeded {
+                what: "LAMBDA ambiguities",
+                capacity: self.capacity(),
+                requested: n,
+            });
+        }
+        if q.nrows() != n || q.ncols() != n {
+            return Err(KalmanError::DimensionMismatch {
+                what: "LAMBDA Q_a size vs a_hat length",
+                expected: n,
+                got: q.nrows(),
+            });
+        }
+        check_finite("LAMBDA a_hat", a_hat)?;
+        crate::dense::check_finite_view("LAMBDA Q_a", q)?;
+        self.n = n;
+        ltdl(q, &mut self.l, &mut self.d)?;
+        self.reduction();
+        // ẑ = Zᵀ â.
+        for j in 0..n {
+            self.zhat[j] = (0..n).map(|i| self.z.get(i, j) * a_hat[i]).sum();
+        }
+        let (norms, iterations) = self.search()?;
+        // ǎ = Z⁻ᵀ ž.
+        for c in 0..2 {
+            for i in 0..n {
+                let v: f64 = (0..n).map(|k| self.w.get(i, k) * self.cand.get(k, c)).sum();
+                self.fixed.set(i, c, v.round());
+            }
+        }
+        let ratio = if norms[0] > 0.0 { (norms[1] / norms[0]).min(RATIO_MAX) } else { RATIO_MAX };
+        Ok(IlsSummary {
+            n,
+            squared_norms: norms,
+            ratio,
+            bootstrap_success_rate: bootstrap_success_rate(&self.d[..n]),
+            iterations,
+        })
+    }
+
+    /// Best integer candidate ǎ₁ (cycles) of the last solve.
+    pub fn best(&self) -> &[f64] {
+        self.fixed.col(0, self.n)
+    }
+
+    /// Second-best integer candidate ǎ₂ of the last solve.
+    pub fn second(&self) -> &[f64] {
+        self.fixed.col(1, self.n)
+    }
+
+    /// The decorrelating transformation Z (n × n, integer, |det Z| = 1) of the last solve: ẑ = Zᵀ â.
+    pub fn z_matrix(&self) -> MatRef<'_, f64> {
+        self.z.view(self.n, self.n)
+    }
+
+    /// Z⁻ᵀ (n × n, integer) of the last solve: â = Z⁻ᵀ ẑ.
+    pub fn z_inverse_transpose(&self) -> MatRef<'_, f64> {
+        self.w.view(self.n, self.n)
+    }
+
+    /// Decorrelated float ambiguities ẑ = Zᵀ â.
+    pub fn decorrelated_float(&self) -> &[f64] {
+        &self.zhat[..self.n]
+    }
+
+    /// Conditional variances d_i of the decorrelated ambiguities (Q_ẑ = Lᵀ diag(d) L).
+    pub fn conditional_variances(&self) -> &[f64] {
+        &self.d[..self.n]
+    }
+
+    /// Unit lower-triangular factor L of the decorrelated covariance.
+    pub fn decorrelated_factor(&self) -> MatRef<'_, f64> {
+        self.l.view(self.n, self.n)
+    }
+
+    /// Integer Gauss transformation making |L_ij| ≤ ½ (column j, pivot row i > j).
+    fn gauss(&mut self, i: usize, j: usize) {
+        let n = self.n;
+        let mu = (self.l.get(i, j) + 0.5).floor();
+        if mu != 0.0 {
+            for k in i..n {
+                let v = self.l.get(k, j) - mu * self.l.get(k, i);
+                self.l.set(k, j, v);
+            }
+            for k in 0..n {
+                let v = self.z.get(k, j) - mu * self.z.get(k, i);
+                self.z.set(k, j, v);
+                let w = self.w.get(k, i) + mu * self.w.get(k, j);
+                self.w.set(k, i, w);
+            }
+        }
+    }
+
+    /// Permutes j and j+1, updating L and D (de Jonge & Tiberius 1996, eqs. 3.19–3.21).
+    fn perm(&mut self, j: usize, del: f64) {
+        let n = self.n;
+        let l10 = self.l.get(j + 1, j);
+        let eta = self.d[j] / del;
+        let lam = self.d[j + 1] * l10 / del;
+        self.d[j] = eta * self.d[j + 1];
+        self.d[j + 1] = del;
+        for k in 0..j {
+            let a0 = self.l.get(j, k);
+            let a1 = self.l.get(j + 1, k);
+            self.l.set(j, k, -l10 * a0 + a1);
+            self.l.set(j + 1, k, eta * a0 + lam * a1);
+        }
+        self.l.set(j + 1, j, lam);
+        for k in (j + 2)..n {
+            let a = self.l.get(k, j);
+            self.l.set(k, j, self.l.get(k, j + 1));
+            self.l.set(k, j + 1, a);
+        }
+        for k in 0..n {
+            let a = self.z.get(k, j);
+            self.z.set(k, j, self.z.get(k, j + 1));
+            self.z.set(k, j + 1, a);
+            let b = self.w.get(k, j);
+            self.w.set(k, j, self.w.get(k, j + 1));
+            self.w.set(k, j + 1, b);
+        }
+    }
+
+    /// LAMBDA decorrelation (reduction), Z and Z⁻ᵀ start from the identity.
+    fn reduction(&mut self) {
+        let n = self.n;
+        self.z.zero(n, n);
+        self.w.zero(n, n);
+        for i in 0..n {
+            self.z.set(i, i, 1.0);
+            self.w.set(i, i, 1.0);
+        }
+        if n < 2 {
+            return;
+        }
+        let mut j = n as isize - 2;
+        let mut k = n as isize - 2;
+        while j >= 0 {
+            let ju = j as usize;
+            if j <= k {
+                for i in (ju + 1)..n {
+                    self.gauss(i, ju);
+                }
+            }
+            let l10 = self.l.get(ju + 1, ju);
+            let del = self.d[ju] + l10 * l10 * self.d[ju + 1];
+            if del + 1e-6 < self.d[ju + 1] {
+                self.perm(ju, del);
+                k = j;
+                j = n as isize - 2;
+            } else {
+                j -= 1;
+            }
+        }
+    }
+
+    /// MLAMBDA search for the two best candidates (in z space); returns sorted norms and iterations.
+    fn search(&mut self) -> Result<([f64; 2], usize)> {
+        let n = self.n;
+        let sgn = |x: f64| if x <= 0.0 { -1.0 } else { 1.0 };
+        self.s.zero(n, n);
+        let mut norms = [f64::INFINITY; 2];
+        let mut found = 0usize;
+        let mut imax = 0usize;
+        let mut maxdist = f64::INFINITY;
+        let mut k = n - 1;
+        self.dist[k] = 0.0;
+        self.zb[k] = self.zhat[k];
+        self.zc[k] = (self.zb[k] + 0.5).floor();
+        let mut y = self.zb[k] - self.zc[k];
+        self.step[k] = sgn(y);
+        let mut it = 0usize;
+        let mut done = false;
+        while it < self.max_iterations {
+            it += 1;
+            let newdist = self.dist[k] + y * y / self.d[k];
+            if newdist < maxdist {
+                if k != 0 {
+                    k -= 1;
+                    self.dist[k] = newdist;
+                    let dz = self.zc[k + 1] - self.zb[k + 1];
+                    for i in 0..=k {
+                        let v = self.s.get(k + 1, i) + dz * self.l.get(k + 1, i);
+                        self.s.set(k, i, v);
+                    }
+                    self.zb[k] = self.zhat[k] + self.s.get(k, k);
+                    self.zc[k] = (self.zb[k] + 0.5).floor();
+                    y = self.zb[k] - self.zc[k];
+                    self.step[k] = sgn(y);
+                } else {
+                    if found < 2 {
+                        self.cand.col_mut(found, n).copy_from_slice(&self.zc[..n]);
+                        norms[found] = newdist;
+                        found += 1;
+                        if found == 2 {
+                            imax = if norms[0] > norms[1] { 0 } else { 1 };
+                            maxdist = norms[imax];
+                        }
+                    } else if newdist < norms[imax] {
+                        self.cand.col_mut(imax, n).copy_from_slice(&self.zc[..n]);
+                        norms[imax] = newdist;
+                        imax = if norms[0] > norms[1] { 0 } else { 1 };
+                        maxdist = norms[imax];
+                    }
+                    self.zc[0] += self.step[0];
+                    y = self.zb[0] - self.zc[0];
+                    self.step[0] = -self.step[0] - sgn(self.step[0]);
+                }
+            } else {
+                if k == n - 1 {
+                    done = true;
+                    break;
+                }
+                k += 1;
+                self.zc[k] += self.step[k];
+                y = self.zb[k] - self.zc[k];
+                self.step[k] = -self.step[k] - sgn(self.step[k]);
+            }
+        }
+        if !done || found < 2 {
+            return Err(KalmanError::SearchFailed { found, iterations: it });
+        }
+        if norms[0] > norms[1] {
+            norms.swap(0, 1);
+            for i in 0..n {
+                let a = self.cand.get(i, 0);
+                self.cand.set(i, 0, self.cand.get(i, 1));
+                self.cand.set(i, 1, a);
+            }
+        }
+        Ok((norms, it))
+    }
+}
+
+/// Lᵀ D L factorisation Q = Lᵀ diag(d) L (L unit lower triangular), from the last row up
+/// (de Jonge & Tiberius 1996, §3.3). Uses the symmetric part of `q`.
+pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut Buf, d: &mut [f64]) -> Result<()> {
+    let n = q.nrows();
+    // Work in the lower triangle of l: A = sym(Q).
+    for j in 0..n {
+        for i in j..n {
+            l.set(i, j, 0.5 * (q[(i, j)] + q[(j, i)]));
+        }
+        for i in 0..j {
+            l.set(i, j, 0.0);
+        }
+    }
+    for i in (0..n).rev() {
+        let di = l.get(i, i);
+        if !(di > 0.0) || !di.is_finite() {
+            return Err(KalmanError::NotPositiveDefinite {
+                matrix: "ambiguity covariance Q_a (LtDL)",
+                pivot: i,
+                dim: n,
+            });
+        }
+        d[i] = di;
+        for j in 0..i {
+            let v = l.get(i, j) / di;
+            l.set(i, j, v);
+        }
+        l.set(i, i, 1.0);
+        for j in 0..i {
+            let lij = l.get(i, j);
+            for k in 0..=j {
+                let v = l.get(j, k) - lij * l.get(i, k) * di;
+                l.set(j, k, v);
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    fn reconstruct(l: MatRef<'_, f64>, d: &[f64]) -> Mat<f64> {
+        let n = d.len();
+        Mat::from_fn(n, n, |i, j| (0..n).map(|k| l[(k, i)] * d[k] * l[(k, j)]).sum())
+    }
+
+    /// The classic 3-D example of Teunissen's LAMBDA papers / de Jonge & Tiberius (1996, §3.8; also the
+    /// LAMBDA toolbox demo): Q_â and â below. Its decorrelated conditional variances and the ILS solution
+    /// are checked against brute force in `tests/lambda.rs`; here the factorisation is reconstructed.
+    #[test]
+    fn ltdl_reconstructs() {
+        let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
+        let mut l = Buf::new(3, 3);
+        let mut d = vec![0.0; 3];
+        ltdl(q.as_ref(), &mut l, &mut d).unwrap();
+        let r = reconstruct(l.view(3, 3), &d);
+        for i in 0..3 {
+            assert_eq!(l.get(i, i), 1.0);
+            for j in 0..3 {
+                assert!((r[(i, j)] - q[(i, j)]).abs() < 1e-12);
+                if j > i {
+                    assert_eq!(l.get(i, j), 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn reduction_is_consistent() {
+        let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
+        let a = [5.450, 3.100, 2.970];
+        let mut lam = Lambda::with_capacity(4, 10_000);
+        let s = lam.solve(&a, q.as_ref()).unwrap();
+        let z = lam.z_matrix().to_owned();
+        let w = lam.z_inverse_transpose().to_owned();
+        // Zᵀ W = I (W = Z⁻ᵀ ⇒ Wᵀ Z = I).
+        let zw = z.transpose() * &w;
+        for i in 0..3 {
+            for j in 0..3 {
+                assert_eq!(zw[(i, j)], if i == j { 1.0 } else { 0.0 });
+            }
+        }
+        // Zᵀ Q Z = Lᵀ D L with the reduced factors.
+        let qz = z.transpose() * &q * &z;
+        let r = reconstruct(lam.decorrelated_factor(), lam.conditional_variances());
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((qz[(i, j)] - r[(i, j)]).abs() < 1e-9, "{i} {j}");
+            }
+        }
+        // Reduced: |L_ij| ≤ ½.
+        let lr = lam.decorrelated_factor();
+        for i in 0..3 {
+            for j in 0..i {
+                assert!(lr[(i, j)].abs() <= 0.5 + 1e-12);
+            }
+        }
+        assert!(s.squared_norms[0] <= s.squared_norms[1]);
+        assert!(s.ratio >= 1.0);
+    }
+}

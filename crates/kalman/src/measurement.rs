@@ -1,0 +1,214 @@
+//! The linear(ised) measurement model handed to [`crate::KalmanFilter::update`]: innovations, design matrix H
+//! and full measurement covariance R, in preallocated buffers.
+//!
+//! Model (EKF, one linearisation per epoch): y − h(x̂⁻) = H (x − x̂⁻) + e, e ~ N(0, R). The caller computes the
+//! innovation "observed − computed" at the *predicted* state (after [`crate::KalmanFilter::predict`], which in
+//! kinematic mode has already re-seeded the position) and the Jacobian H = ∂h/∂x there.
+//!
+//! # Double differences on single-difference ambiguities
+//!
+//! With single-difference (rover − base) ambiguities N_s in cycles, a carrier-phase double difference in
+//! metres between satellite s and reference satellite r on a carrier of wavelength λ is
+//!
+//! Φ_DD = ρ_DD + λ (N_s − N_r) + e,  ρ_DD = (ρ_rov^s − ρ_base^s) − (ρ_rov^r − ρ_base^r),
+//!
+//! and since ∂ρ_rov^s/∂x_rov = −u^s (u = unit vector rover → satellite), its row of H is
+//!
+//! - columns 0..3 (rover position): −(u^s − u^r),
+//! - column of N_s: +λ, column of N_r: −λ, everything else 0;
+//!
+//! a code double difference has the same geometry part and no ambiguity. That is exactly what
+//! [`MeasurementModel::push_double_difference`] writes. The DD covariance R = D Q_SD Dᵀ is correlated through
+//! the common reference (RTKLIB `ddcov()`); the caller fills it with [`MeasurementModel::set_r`].
+
+use faer::{MatMut, MatRef};
+
+use crate::dense::Buf;
+use crate::error::{KalmanError, Result};
+
+/// Ambiguity columns of one carrier-phase double difference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DdAmbiguityColumns {
+    /// State index of the satellite's single-difference ambiguity.
+    pub satellite_index: usize,
+    /// State index of the reference satellite's single-difference ambiguity.
+    pub reference_index: usize,
+    /// Carrier wavelength, m.
+    pub wavelength_m: f64,
+}
+
+/// Preallocated m × n measurement model: innovation vector, design matrix H and covariance R.
+#[derive(Debug, Clone)]
+pub struct MeasurementModel {
+    m: usize,
+    n: usize,
+    innovation: Vec<f64>,
+    h: Buf,
+    r: Buf,
+}
+
+impl MeasurementModel {
+    /// Room for `max_measurements` rows and `max_states` columns.
+    pub fn with_capacity(max_measurements: usize, max_states: usize) -> Self {
+        Self {
+            m: 0,
+            n: 0,
+            innovation: vec![0.0; max_measurements.max(1)],
+            h: Buf::new(max_measurements, max_states),
+            r: Buf::new(max_measurements, max_measurements),
+        }
+    }
+
+    /// Starts a new epoch's model with `n_states` columns (the filter state's [`crate::FilterState::dim`])
+    /// and no rows.
+    pub fn begin(&mut self, n_states: usize) -> Result<()> {
+        if n_states > self.h.cols_max() {
+            return Err(KalmanError::CapacityExceeded {
+                what: "measurement model columns (states)",
+                capacity: self.h.cols_max(),
+                requested: n_states,
+            });
+        }
+        self.m = 0;
+        self.n = n_states;
+        Ok(())
+    }
+
+    /// Appends a row with the given innovation (observed − computed) and an all-zero H row; returns its index.
+    /// The new row and column of R are zeroed.
+    pub fn push_row(&mut self, innovation: f64) -> Result<usize> {
+        if self.m >= self.h.rows_max() {
+            return Err(KalmanError::CapacityExceeded {
+                what: "measurements",
+                capacity: self.h.rows_max(),
+                requested: self.m + 1,
+            });
+        }
+        let i = self.m;
+        self.m += 1;
+        self.innovation[i] = innovation;
+        for j in 0..self.n {
+            self.h.set(i, j, 0.0);
+        }
+        for k in 0..self.m {
+            self.r.set(i, k, 0.0);
+            self.r.set(k, i, 0.0);
+        }
+        Ok(i)
+    }
+
+    /// Appends one double-difference row (see the module docs): geometry −(u_sat − u_ref) on the position
+    /// columns 0..3 and, for carrier phase, +λ / −λ on the two single-difference ambiguity columns.
+    ///
+    /// `los_sat` / `los_ref` are the unit vectors rover → satellite (ECEF); `innovation_m` is observed −
+    /// computed in metres.
+    pub fn push_double_difference(
+        &mut self,
+        innovation_m: f64,
+        los_sat: [f64; 3],
+        los_ref: [f64; 3],
+        ambiguity: Option<DdAmbiguityColumns>,
+    ) -> Result<usize> {
+        if self.n < 3 {
+            return Err(KalmanError::DimensionMismatch {
+                what: "measurement model columns (need the 3 position states)",
+                expected: 3,
+                got: self.n,
+            });
+        }
+        if let Some(a) = ambiguity {
+            for idx in [a.satellite_index, a.reference_index] {
+                if idx < 3 || idx >= self.n {
+                    return Err(KalmanError::DimensionMismatch {
+                        what: "ambiguity column index (must be a state index >= 3 and < n)",
+                        expected: self.n,
+                        got: idx,
+                    });
+                }
+            }
+            if a.satellite_index == a.reference_index {
+                return Err(KalmanError::DimensionMismatch {
+                    what: "DD ambiguity columns (satellite and reference must differ)",
+                    expected: a.reference_index,
+                    got: a.satellite_index,
+                });
+            }
+        }
+        let i = self.push_row(innovation_m)?;
+        for k in 0..3 {
+            self.h.set(i, k, -(los_sat[k] - los_ref[k]));
+        }
+        if let Some(a) = ambiguity {
+            self.h.set(i, a.satellite_index, a.wavelength_m);
+            self.h.set(i, a.reference_index, -a.wavelength_m);
+        }
+        Ok(i)
+    }
+
+    /// Number of rows m.
+    pub fn rows(&self) -> usize {
+        self.m
+    }
+
+    /// Number of columns n.
+    pub fn cols(&self) -> usize {
+        self.n
+    }
+
+    /// Sets H[row, col].
+    pub fn set_h(&mut self, row: usize, col: usize, value: f64) -> Result<()> {
+        self.check_index("H row", row, self.m)?;
+        self.check_index("H column", col, self.n)?;
+        self.h.set(row, col, value);
+        Ok(())
+    }
+
+    /// Sets R[i, j] and R[j, i] (R is symmetric).
+    pub fn set_r(&mut self, i: usize, j: usize, value: f64) -> Result<()> {
+        self.check_index("R row", i, self.m)?;
+        self.check_index("R column", j, self.m)?;
+        self.r.set(i, j, value);
+        self.r.set(j, i, value);
+        Ok(())
+    }
+
+    /// Sets the innovation of row i.
+    pub fn set_innovation(&mut self, i: usize, value: f64) -> Result<()> {
+        self.check_index("innovation", i, self.m)?;
+        self.innovation[i] = value;
+        Ok(())
+    }
+
+    /// Innovation vector (length m).
+    pub fn innovation(&self) -> &[f64] {
+        &self.innovation[..self.m]
+    }
+
+    /// H (m × n).
+    pub fn h(&self) -> MatRef<'_, f64> {
+        self.h.view(self.m, self.n)
+    }
+
+    /// Mutable H (m × n).
+    pub fn h_mut(&mut self) -> MatMut<'_, f64> {
+        self.h.view_mut(self.m, self.n)
+    }
+
+    /// R (m × m).
+    pub fn r(&self) -> MatRef<'_, f64> {
+        self.r.view(self.m, self.m)
+    }
+
+    /// Mutable R (m × m).
+    pub fn r_mut(&mut self) -> MatMut<'_, f64> {
+        self.r.view_mut(self.m, self.m)
+    }
+
+    fn check_index(&self, what: &'static str, i: usize, len: usize) -> Result<()> {
+        if i < len {
+            Ok(())
+        } else {
+            Err(KalmanError::DimensionMismatch { what, expected: len, got: i })
+        }
+    }
+}

@@ -1,0 +1,386 @@
+//! Ambiguity resolution on the filter state: double-difference ambiguities formed from the single-difference
+//! states, LAMBDA, ratio test, optional partial fixing, the conditional (fixed) solution and fix-and-hold.
+//!
+//! # From SD states to DD ambiguities
+//!
+//! The state holds single-difference ambiguities N_s (cycles). The caller passes the DD ambiguities to fix as
+//! [`DdAmbiguity`] pairs (satellite key, reference key): each pair is one row of the SD→DD operator D with
+//! +1 on the satellite's and −1 on the reference's SD state (RTKLIB `ddmat()`), one reference per frequency
+//! group chosen by the caller. Then (Teunissen 1995; RTKLIB `resamb_LAMBDA()`):
+//!
+//! - â = D x̂, Q_â = D P Dᵀ, Q_xâ = P Dᵀ;
+//! - ǎ = LAMBDA(â, Q_â), accepted if the ratio q₂/q₁ ≥ [`AmbiguityConfig::ratio_threshold`];
+//! - fixed state x̌ = x̂ − Q_xâ Q_â⁻¹ (â − ǎ), P̌ = P − Q_xâ Q_â⁻¹ Q_âx (the covariance conditioned on the
+//!   fix, valid if the fix is right).
+//!
+//! The fixed solution is an output ([`FixOutput`]); the filter state stays float unless the caller applies
+//! [`KalmanFilter::hold`] (fix-and-hold: the fixed DD values enter as pseudo-measurements D x = ǎ with
+//! variance [`AmbiguityConfig::hold_variance_cycles2`], RTKLIB `holdamb()`, VAR_HOLDAMB = 0.001 cycle²).
+//!
+//! # Partial ambiguity resolution
+//!
+//! With [`PartialFixing::DropLowestPriority`] (caller's priority, e.g. elevation) or
+//! [`PartialFixing::DropLargestVariance`] (largest diagonal of Q_â), one DD ambiguity is dropped and the
+//! search repeated until the ratio passes or fewer than [`AmbiguityConfig::min_ambiguities`] remain.
+
+use faer::MatRef;
+
+use crate::dense::{cholesky_solve, gemm, lower_solve, Buf, Cholesky};
+use crate::error::{KalmanError, Result};
+use crate::filter::{update_impl, KalmanFilter};
+use crate::lambda::{IlsSummary, Lambda};
+use crate::state::{AmbiguityKey, FilterState};
+
+/// One double-difference ambiguity N_sat − N_ref (cycles) to resolve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DdAmbiguity {
+    /// SD ambiguity of the satellite.
+    pub satellite: AmbiguityKey,
+    /// SD ambiguity of the reference satellite (same frequency).
+    pub reference: AmbiguityKey,
+    /// Partial fixing priority: higher is kept longer (e.g. the satellite's elevation in radians).
+    pub priority: f64,
+}
+
+/// Partial ambiguity resolution strategy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PartialFixing {
+    /// Fix all or nothing.
+    Off,
+    /// Drop the lowest-priority DD ambiguity and retry.
+    DropLowestPriority,
+    /// Drop the DD ambiguity with the largest float variance and retry.
+    DropLargestVariance,
+}
+
+/// Ambiguity resolution settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AmbiguityConfig {
+    /// Ratio-test threshold c: accept if q₂/q₁ ≥ c (default 3).
+    pub ratio_threshold: f64,
+    /// Minimum number of DD ambiguities to attempt a fix (default 2).
+    pub min_ambiguities: usize,
+    /// Partial fixing strategy (default off).
+    pub partial: PartialFixing,
+    /// Variance of the fix-and-hold pseudo-measurements, cycles² (default 0.001).
+    pub hold_variance_cycles2: f64,
+    /// LAMBDA search iteration cap (default 100 000).
+    pub max_search_iterations: usize,
+}
+
+impl Default for AmbiguityConfig {
+    fn default() -> Self {
+        Self {
+            ratio_threshold: 3.0,
+            min_ambiguities: 2,
+            partial: PartialFixing::Off,
+            hold_variance_cycles2: 0.001,
+            max_search_iterations: 100_000,
+        }
+    }
+}
+
+impl AmbiguityConfig {
+    pub(crate) fn validate(&self) -> Result<()> {
+        if !(self.ratio_threshold.is_finite() && self.ratio_threshold >= 1.0) {
+            return Err(KalmanError::InvalidParameter {
+                what: "ratio_threshold",
+                value: self.ratio_threshold,
+                reason: "must be finite and >= 1",
+            });
+        }
+        if !(self.hold_variance_cycles2.is_finite() && self.hold_variance_cycles2 > 0.0) {
+            return Err(KalmanError::InvalidParameter {
+                what: "hold_variance_cycles2",
+                value: self.hold_variance_cycles2,
+                reason: "must be finite and > 0",
+            });
+        }
+        if self.min_ambiguities == 0 {
+            return Err(KalmanError::InvalidParameter { what: "min_ambiguities", value: 0.0, reason: "must be >= 1" });
+        }
+        Ok(())
+    }
+}
+
+/// Outcome of a resolve attempt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FixStatus {
+    /// No resolve has run yet.
+    NotAttempted,
+    /// The ratio test passed: the fixed solution is valid.
+    Fixed,
+    /// The ratio test failed (for every subset tried, with partial fixing).
+    RatioRejected,
+    /// Fewer DD ambiguities than `min_ambiguities`.
+    TooFewAmbiguities,
+}
+
+/// Result of [`KalmanFilter::resolve`], held inside the filter (no allocation per epoch).
+#[derive(Debug, Clone)]
+pub struct FixOutput {
+    /// Outcome.
+    pub status: FixStatus,
+    /// Ratio q₂/q₁ of the last subset searched (0 if none).
+    pub ratio: f64,
+    /// Squared norms q₁ ≤ q₂ of the last subset searched.
+    pub squared_norms: [f64; 2],
+    /// Bootstrapped success rate of the last subset searched.
+    pub bootstrap_success_rate: f64,
+    /// Number of DD ambiguities passed in.
+    pub candidates: usize,
+    n: usize,
+    pairs: Vec<DdAmbiguity>,
+    float_dd: Vec<f64>,
+    fixed_dd: Vec<f64>,
+    q_a: Buf,
+    x: Vec<f64>,
+    p: Buf,
+}
+
+impl FixOutput {
+    fn new(n_max: usize, q_max: usize) -> Self {
+        Self {
+            status: FixStatus::NotAttempted,
+            ratio: 0.0,
+            squared_norms: [0.0; 2],
+            bootstrap_success_rate: 0.0,
+            candidates: 0,
+            n: 0,
+            pairs: Vec::with_capacity(q_max),
+            float_dd: vec![0.0; q_max],
+            fixed_dd: vec![0.0; q_max],
+            q_a: Buf::new(q_max, q_max),
+            x: vec![0.0; n_max],
+            p: Buf::new(n_max, n_max),
+        }
+    }
+
+    /// Whether the fix was accepted.
+    pub fn is_fixed(&self) -> bool {
+        self.status == FixStatus::Fixed
+    }
+
+    /// The DD ambiguities of the last subset searched (the fixed set when [`Self::is_fixed`]).
+    pub fn ambiguities(&self) -> &[DdAmbiguity] {
+        &self.pairs
+    }
+
+    /// Float DD ambiguities â of the last subset searched, cycles.
+    pub fn float_ambiguities_cycles(&self) -> &[f64] {
+        &self.float_dd[..self.pairs.len()]
+    }
+
+    /// Their covariance Q_â = D P Dᵀ, cycles².
+    pub fn float_covariance(&self) -> MatRef<'_, f64> {
+        self.q_a.view(self.pairs.len(), self.pairs.len())
+    }
+
+    /// Best integer DD ambiguities ǎ of the last subset searched, cycles.
+    pub fn fixed_ambiguities_cycles(&self) -> &[f64] {
+        &self.fixed_dd[..self.pairs.len()]
+    }
+
+    /// Fixed state x̌ (valid when fixed; same layout as the filter state).
+    pub fn fixed_state(&self) -> &[f64] {
+        &self.x[..self.n]
+    }
+
+    /// Fixed rover position, ECEF m (valid when fixed).
+    pub fn fixed_position_m(&self) -> [f64; 3] {
+        [self.x[0], self.x[1], self.x[2]]
+    }
+
+    /// Covariance of the fixed state P̌ (valid when fixed).
+    pub fn fixed_covariance(&self) -> MatRef<'_, f64> {
+        self.p.view(self.n, self.n)
+    }
+
+    /// Covariance of the fixed position, m².
+    pub fn fixed_position_covariance_m2(&self) -> [[f64; 3]; 3] {
+        let mut c = [[0.0; 3]; 3];
+        for (i, row) in c.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = self.p.get(i, j);
+            }
+        }
+        c
+    }
+}
+
+/// Scratch of the resolve step.
+#[derive(Debug)]
+pub(crate) struct ResolveWorkspace {
+    pub(crate) out: FixOutput,
+    lambda: Lambda,
+    active: Vec<usize>,
+    idx: Vec<(usize, usize)>,
+    pdt: Buf,
+    y: Buf,
+    l: Buf,
+    t: Buf,
+    chol: Cholesky,
+}
+
+impl ResolveWorkspace {
+    pub(crate) fn new(n_max: usize, q_max: usize, cfg: &AmbiguityConfig) -> Self {
+        Self {
+            out: FixOutput::new(n_max, q_max),
+            lambda: Lambda::with_capacity(q_max, cfg.max_search_iterations),
+            active: Vec::with_capacity(q_max),
+            idx: Vec::with_capacity(q_max),
+            pdt: Buf::new(n_max, q_max),
+            y: Buf::new(q_max, n_max),
+            l: Buf::new(q_max, q_max),
+            t: Buf::new(q_max, 1),
+            chol: Cholesky::new(q_max),
+        }
+    }
+}
+
+impl KalmanFilter {
+    /// Resolves the DD ambiguities `ambiguities` (see module docs) on the float `state`; the result (fixed
+    /// solution, ratio, success rate) is returned and kept for [`Self::hold`]. The state is not modified.
+    pub fn resolve(&mut self, state: &FilterState, ambiguities: &[DdAmbiguity]) -> Result<&FixOutput> {
+        let cfg = &self.config.ambiguity;
+        let rw = &mut self.resolve;
+        let q_max = rw.lambda.capacity();
+        if ambiguities.len() > q_max {
+            return Err(KalmanError::CapacityExceeded {
+                what: "DD ambiguities to resolve",
+                capacity: q_max,
+                requested: ambiguities.len(),
+            });
+        }
+        rw.idx.clear();
+        for a in ambiguities {
+            let s = state.ambiguity_index(a.satellite).ok_or(KalmanError::UnknownAmbiguity(a.satellite))?;
+            let r = state.ambiguity_index(a.reference).ok_or(KalmanError::UnknownAmbiguity(a.reference))?;
+            if s == r {
+                return Err(KalmanError::DimensionMismatch {
+                    what: "DD ambiguity (satellite and reference keys must differ)",
+                    expected: r,
+                    got: s,
+                });
+            }
+            rw.idx.push((s, r));
+        }
+        let n = state.n;
+        let out = &mut rw.out;
+        out.status = FixStatus::NotAttempted;
+        out.ratio = 0.0;
+        out.squared_norms = [0.0; 2];
+        out.bootstrap_success_rate = 0.0;
+        out.candidates = ambiguities.len();
+        out.n = n;
+        out.pairs.clear();
+        rw.active.clear();
+        rw.active.extend(0..ambiguities.len());
+        let p = state.p.view(n, n);
+        loop {
+            let q = rw.active.len();
+            if q < cfg.min_ambiguities {
+                out.status = FixStatus::TooFewAmbiguities;
+                break;
+            }
+            // PDᵀ (n × q) and â, Q_â.
+            out.pairs.clear();
+            for (c, &k) in rw.active.iter().enumerate() {
+                let (s, r) = rw.idx[k];
+                out.pairs.push(ambiguities[k]);
+                out.float_dd[c] = state.x[s] - state.x[r];
+                for i in 0..n {
+                    rw.pdt.set(i, c, p[(i, s)] - p[(i, r)]);
+                }
+            }
+            for (c2, &k2) in rw.active.iter().enumerate() {
+                let (s, r) = rw.idx[k2];
+                for c in 0..q {
+                    out.q_a.set(c2, c, rw.pdt.get(s, c) - rw.pdt.get(r, c));
+                }
+            }
+            out.q_a.symmetrise(q);
+            let summary: IlsSummary = rw.lambda.solve(&out.float_dd[..q], out.q_a.view(q, q))?;
+            out.ratio = summary.ratio;
+            out.squared_norms = summary.squared_norms;
+            out.bootstrap_success_rate = summary.bootstrap_success_rate;
+            out.fixed_dd[..q].copy_from_slice(rw.lambda.best());
+            if summary.ratio >= cfg.ratio_threshold {
+                out.status = FixStatus::Fixed;
+                break;
+            }
+            if cfg.partial == PartialFixing::Off || q <= cfg.min_ambiguities {
+                out.status = FixStatus::RatioRejected;
+                break;
+            }
+            // Drop one and retry.
+            let drop = match cfg.partial {
+                PartialFixing::DropLowestPriority => (0..q)
+                    .min_by(|&a, &b| {
+                        out.pairs[a].priority.partial_cmp(&out.pairs[b].priority).unwrap_or(core::cmp::Ordering::Equal)
+                    })
+                    .unwrap_or(0),
+                _ => (0..q)
+                    .max_by(|&a, &b| {
+                        out.q_a.get(a, a).partial_cmp(&out.q_a.get(b, b)).unwrap_or(core::cmp::Ordering::Equal)
+                    })
+                    .unwrap_or(0),
+            };
+            rw.active.remove(drop);
+        }
+        if out.status != FixStatus::Fixed {
+            return Ok(&rw.out);
+        }
+        // Conditional update: x̌ = x̂ − PDᵀ Q_â⁻¹ (â − ǎ); P̌ = P − (L⁻¹ DP)ᵀ (L⁻¹ DP).
+        let q = out.pairs.len();
+        rw.l.copy_from(out.q_a.view(q, q));
+        rw.chol.factor(&mut rw.l, q, "DD ambiguity covariance Q_a = D P Dᵀ")?;
+        for c in 0..q {
+            rw.t.set(c, 0, out.float_dd[c] - out.fixed_dd[c]);
+        }
+        cholesky_solve(&rw.l, q, rw.t.view_mut(q, 1));
+        out.x[..n].copy_from_slice(&state.x[..n]);
+        {
+            let xm = faer::MatMut::from_column_major_slice_mut(&mut out.x[..n], n, 1);
+            gemm(xm, true, rw.pdt.view(n, q), rw.t.view(q, 1), -1.0);
+        }
+        rw.y.copy_from(rw.pdt.view(n, q).transpose());
+        lower_solve(&rw.l, q, rw.y.view_mut(q, n));
+        out.p.copy_from(p);
+        gemm(out.p.view_mut(n, n), true, rw.y.view(q, n).transpose(), rw.y.view(q, n), -1.0);
+        out.p.symmetrise(n);
+        Ok(&rw.out)
+    }
+
+    /// Fix-and-hold: applies the last accepted fix to `state` as pseudo-measurements
+    /// N_sat − N_ref = ǎ with variance [`AmbiguityConfig::hold_variance_cycles2`], through an ordinary
+    /// (Joseph-form) update. Pairs whose keys left the state since the resolve are skipped.
+    pub fn hold(&mut self, state: &mut FilterState) -> Result<()> {
+        if self.resolve.out.status != FixStatus::Fixed {
+            return Err(KalmanError::NoFixToHold);
+        }
+        let var = self.config.ambiguity.hold_variance_cycles2;
+        let meas = &mut self.hold_meas;
+        meas.begin(state.n)?;
+        for (a, &fixed) in self.resolve.out.pairs.iter().zip(&self.resolve.out.fixed_dd) {
+            let (Some(s), Some(r)) = (state.ambiguity_index(a.satellite), state.ambiguity_index(a.reference)) else {
+                continue;
+            };
+            let i = meas.push_row(fixed - (state.x[s] - state.x[r]))?;
+            meas.set_h(i, s, 1.0)?;
+            meas.set_h(i, r, -1.0)?;
+            meas.set_r(i, i, var)?;
+        }
+        let lom = self.hold_out.lom_critical;
+        update_impl(
+            &mut self.ws,
+            &mut self.hold_out,
+            &[lom],
+            self.config.lom_significance,
+            state,
+            meas.innovation(),
+            meas.h(),
+            meas.r(),
+        )
+    }
+}
