@@ -1,0 +1,117 @@
+//! Signal emission time from the pseudorange, and the rotation of the Earth during the signal's flight.
+//!
+//! Emission time (IS-GPS-200 §20.3.3.3.3.1 and the usual receiver practice): the pseudorange is by definition
+//! P = c·(t_rx(receiver clock) − t_tx(satellite clock)), so the satellite-clock time of emission is
+//! t_sv = t_rx − P/c without knowing the receiver clock, and GPS time of emission is t = t_sv − Δt_sv(t),
+//! iterated (the clock changes by < 1e-11 s/s, so two passes converge to well below a nanosecond).
+//!
+//! Earth rotation (Sagnac): the orbit gives ECEF coordinates at emission; during the flight time τ the ECEF
+//! frame turns by ω_E·τ about z, so in the frame of the reception instant the satellite is at
+//! R_z(ω_E τ)·r_tx, with R_z(θ) = [[cos θ, sin θ, 0], [−sin θ, cos θ, 0], [0, 0, 1]]
+//! (e.g. Misra & Enge, *Global Positioning System*, 2nd ed., §5.1.2; about 30 m at the horizon for GPS).
+
+use crate::{broadcast, EphemerisStore, OrbitError};
+use rtkwave_core::constants::{EARTH_ROTATION_RAD_S, SPEED_OF_LIGHT_M_S};
+use rtkwave_core::{Ecef, GpsEphemeris, GpsTime, SatId, SatState};
+
+/// Smallest pseudorange accepted, m (a satellite well below any GNSS orbit).
+pub const PSEUDORANGE_MIN_M: f64 = 1.0e6;
+/// Largest pseudorange accepted, m (GEO at the horizon is ≈ 41 700 km, plus receiver clock offsets of ms).
+pub const PSEUDORANGE_MAX_M: f64 = 1.0e8;
+/// Passes of the emission-time iteration.
+const EMISSION_PASSES: usize = 3;
+
+/// A satellite state at signal emission, with the record it came from.
+#[derive(Debug, Clone, Copy)]
+pub struct Emission<'a> {
+    /// State at emission time, ECEF of the emission instant.
+    pub state: SatState,
+    /// Emission time, GPST.
+    pub time: GpsTime,
+    /// The ephemeris record used (for T_GD, IODE, URA).
+    pub ephemeris: &'a GpsEphemeris,
+}
+
+/// The GPS time of emission for a pseudorange measured at receiver time tag `t_rx` using one record.
+pub fn emission_time(eph: &GpsEphemeris, t_rx: GpsTime, pseudorange_m: f64) -> Result<GpsTime, OrbitError> {
+    if !(pseudorange_m.is_finite() && (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(&pseudorange_m)) {
+        return Err(OrbitError::ImplausiblePseudorange { sat: eph.sat, time: t_rx, pseudorange_m });
+    }
+    let t_sv = t_rx.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
+    let mut t = t_sv;
+    for _ in 0..EMISSION_PASSES {
+        let (dt_sv, _) = broadcast::clock_at(eph, t)?;
+        t = t_sv.add_s(-dt_sv);
+    }
+    Ok(t)
+}
+
+impl EphemerisStore {
+    /// The state of `sat` at the emission of a signal received at `t_rx` with pseudorange `pseudorange_m`
+    /// (record selected at `t_rx`; see the module docs). Allocation-free.
+    pub fn emission_state(&self, sat: SatId, t_rx: GpsTime, pseudorange_m: f64) -> Result<Emission<'_>, OrbitError> {
+        let eph = self.select(sat, t_rx)?;
+        let time = emission_time(eph, t_rx, pseudorange_m)?;
+        Ok(Emission { state: broadcast::sat_state(eph, time)?, time, ephemeris: eph })
+    }
+}
+
+/// Rotates an ECEF vector given in the frame of the emission instant into the frame `tau_s` seconds later
+/// (the reception instant): R_z(ω_E τ)·v.
+pub fn rotate_earth(v: &Ecef, tau_s: f64) -> Ecef {
+    let (s, c) = (EARTH_ROTATION_RAD_S * tau_s).sin_cos();
+    Ecef::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z)
+}
+
+/// Geometric range, m, from the satellite (ECEF position at emission) to the receiver (ECEF at reception), with
+/// the Earth rotation during the flight; also returns the satellite position in the reception frame.
+///
+/// The flight time τ = |R_z(ω_E τ) r_sat − r_rx| / c is found by fixed-point iteration (three passes bring it to
+/// below 1 ps for any receiver on or near the Earth).
+pub fn range_with_earth_rotation(receiver_m: &Ecef, sat_at_emission_m: &Ecef) -> (f64, Ecef) {
+    let mut tau = (sat_at_emission_m - receiver_m).norm() / SPEED_OF_LIGHT_M_S;
+    let mut rotated = rotate_earth(sat_at_emission_m, tau);
+    for _ in 0..2 {
+        tau = (rotated - receiver_m).norm() / SPEED_OF_LIGHT_M_S;
+        rotated = rotate_earth(sat_at_emission_m, tau);
+    }
+    ((rotated - receiver_m).norm(), rotated)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::g06_0400;
+
+    #[test]
+    fn emission_time_inverts_the_pseudorange_definition() {
+        let eph = g06_0400();
+        let t_rx = GpsTime::from_week_tow(1575, 363_600.0);
+        let p = 21_000_000.0;
+        let t = emission_time(&eph, t_rx, p).unwrap();
+        // t_rx − P/c must equal the satellite-clock time of emission, t + Δt_sv(t).
+        let (dt_sv, _) = broadcast::clock_at(&eph, t).unwrap();
+        // (t + Δt_sv) − t_rx, computed relative to t_rx to keep the f64 resolution; GpsTime rounds to 1 ns.
+        let t_sv_minus_rx = broadcast::seconds_between(t, t_rx) + dt_sv;
+        assert!((t_sv_minus_rx + p / SPEED_OF_LIGHT_M_S).abs() < 1.01e-9, "{}", t_sv_minus_rx + p / SPEED_OF_LIGHT_M_S);
+        assert!(emission_time(&eph, t_rx, f64::NAN).is_err());
+        assert!(emission_time(&eph, t_rx, 10.0).is_err());
+    }
+
+    #[test]
+    fn earth_rotation_correction_matches_the_closed_form() {
+        // Sagnac correction to first order: ω_E/c · (x_s y_r − y_s x_r) (e.g. IS-GPS-200 §20.3.3.4.3.4 in spirit,
+        // RTKLIB geodist). Compare with the exact rotation for a satellite low in the east of UPC1.
+        let rx = Ecef::new(4789013.0077, 176610.1555, 4195034.8091);
+        let sat = Ecef::new(15487186.366, -3544547.927, 21469470.826);
+        let (range, rotated) = range_with_earth_rotation(&rx, &sat);
+        let plain = (sat - rx).norm();
+        let first_order = EARTH_ROTATION_RAD_S * (sat.x * rx.y - sat.y * rx.x) / SPEED_OF_LIGHT_M_S;
+        assert!((range - plain - first_order).abs() < 1e-3, "{} vs {}", range - plain, first_order);
+        assert!((rotated.z - sat.z).abs() < 1e-9);
+        assert!((rotated.norm() - sat.norm()).abs() < 1e-6);
+        // Rotation is exactly invertible.
+        let back = rotate_earth(&rotated, -(range / SPEED_OF_LIGHT_M_S));
+        assert!((back - sat).norm() < 1e-3);
+    }
+}

@@ -1,0 +1,510 @@
+//! Code single-point positioning: weighted least squares for the receiver position and clock.
+//!
+//! Observation equation per satellite s (e.g. Misra & Enge, 2nd ed., §6.1; RTKLIB `pntpos`):
+//! P_s + c·dt_s = ρ_s(x) + c·dt_r + I_s + T_s + ε, with ρ_s the geometric range including the Earth rotation
+//! during the flight ([`crate::emission::range_with_earth_rotation`]), dt_s the satellite clock for the signal
+//! used ([`crate::group_delay`]), I_s the Klobuchar delay ([`crate::iono`], single frequency only) and T_s the
+//! Saastamoinen delay ([`crate::tropo`]). Linearised about the current estimate and iterated (Gauss–Newton)
+//! until the update is below [`SppConfig::convergence_m`]. Weights 1/σ² with the elevation model
+//! σ² = a² + b² / sin² el (RTKLIB's default, a = b = 0.3 m). The elevation mask, ionosphere and troposphere
+//! apply once the estimate is near the Earth's surface (the iteration may start at the centre of the Earth).
+//!
+//! State: x, y, z (ECEF m) and c·dt_r for GPS. Other constellations are counted and skipped for now; a
+//! further system adds one inter-system clock column (see [`SppSolver::solve`]).
+//!
+//! All buffers are fixed-size arrays inside [`SppSolver`] and [`SppSolution`]: no heap allocation per epoch.
+
+use crate::emission::range_with_earth_rotation;
+use crate::group_delay::{clock_bias_for_s, ClockSignal, GAMMA_L1_L2};
+use crate::{dop, iono, tropo, Dops, EphemerisStore, OrbitError};
+use nalgebra::{Matrix4, Vector4};
+use rtkwave_core::constants::SPEED_OF_LIGHT_M_S;
+use rtkwave_core::coords::{azimuth_elevation, ecef_vector_to_enu};
+use rtkwave_core::{Constellation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId, SatObs};
+
+/// Most satellites one epoch can use; further ones are ignored (counted in [`SkipCounts::over_capacity`]).
+pub const MAX_SATS: usize = 64;
+/// Unknowns: position and one receiver clock.
+const N_UNKNOWNS: usize = 4;
+/// Below this distance from the Earth's centre, m, the estimate is not yet a position on the Earth: no mask, no
+/// atmosphere, unit weights.
+const NEAR_SURFACE_M: f64 = 6.0e6;
+
+/// Which code measurement to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CodeCombination {
+    /// L1 code (C1C preferred, else C1W / C1P / C1X); satellite clock with T_GD; Klobuchar ionosphere.
+    L1,
+    /// L1/L2 ionosphere-free combination P_IF = (γ P1 − P2)/(γ − 1), γ = (f1/f2)²; no T_GD, no ionosphere model.
+    IonoFreeL1L2,
+}
+
+/// Settings of the solver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SppConfig {
+    /// Elevation mask, rad (default 10°).
+    pub elevation_mask_rad: f64,
+    /// Code measurement (default [`CodeCombination::L1`]).
+    pub code: CodeCombination,
+    /// Apply the Klobuchar model (single frequency, when parameters are given; default true).
+    pub ionosphere: bool,
+    /// Apply the Saastamoinen model (default true).
+    pub troposphere: bool,
+    /// Relative humidity of the standard atmosphere, 0–1 (default 0.5).
+    pub relative_humidity: f64,
+    /// Constant part a of the code noise model σ² = a² + b²/sin² el, m (default 0.3).
+    pub sigma_a_m: f64,
+    /// Elevation-dependent part b of the code noise model, m (default 0.3).
+    pub sigma_b_m: f64,
+    /// Iteration limit (default 10).
+    pub max_iterations: usize,
+    /// Convergence threshold on the norm of the position-and-clock update, m (default 1e-4).
+    pub convergence_m: f64,
+}
+
+impl Default for SppConfig {
+    fn default() -> Self {
+        SppConfig {
+            elevation_mask_rad: 10f64.to_radians(),
+            code: CodeCombination::L1,
+            ionosphere: true,
+            troposphere: true,
+            relative_humidity: 0.5,
+            sigma_a_m: 0.3,
+            sigma_b_m: 0.3,
+            max_iterations: 10,
+            convergence_m: 1e-4,
+        }
+    }
+}
+
+/// Why satellites of an epoch were not used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SkipCounts {
+    /// Not a supported constellation (only GPS for now).
+    pub unsupported_system: usize,
+    /// No code measurement of the kind configured.
+    pub no_code: usize,
+    /// No usable broadcast ephemeris (none, unhealthy, outside the fit interval, or an implausible pseudorange).
+    pub no_ephemeris: usize,
+    /// Below the elevation mask at the final position.
+    pub below_mask: usize,
+    /// Beyond [`MAX_SATS`].
+    pub over_capacity: usize,
+}
+
+/// One satellite's post-fit residual.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SppResidual {
+    /// Satellite.
+    pub sat: SatId,
+    /// Observed minus computed code, m, at the solution.
+    pub residual_m: f64,
+    /// Azimuth, rad.
+    pub azimuth_rad: f64,
+    /// Elevation, rad.
+    pub elevation_rad: f64,
+    /// Weight used, 1/m².
+    pub weight: f64,
+    /// Ionospheric delay applied, m.
+    pub iono_m: f64,
+    /// Tropospheric delay applied, m.
+    pub tropo_m: f64,
+}
+
+impl SppResidual {
+    const EMPTY: SppResidual = SppResidual {
+        sat: SatId::gps(0),
+        residual_m: 0.0,
+        azimuth_rad: 0.0,
+        elevation_rad: 0.0,
+        weight: 0.0,
+        iono_m: 0.0,
+        tropo_m: 0.0,
+    };
+}
+
+/// A single-point position.
+#[derive(Debug, Clone, Copy)]
+pub struct SppSolution {
+    /// Receiver time tag of the epoch.
+    pub time: GpsTime,
+    /// Receiver antenna position, ECEF m.
+    pub pos_m: Ecef,
+    /// Receiver clock bias against GPS time, s (GPST = receiver time − bias).
+    pub clock_bias_s: f64,
+    /// Geometry.
+    pub dops: Dops,
+    /// Satellites used.
+    pub n_used: usize,
+    /// Gauss–Newton iterations made.
+    pub iterations: usize,
+    /// Weighted root-mean-square of the residuals, m (√(Σ w v² / Σ w)).
+    pub residual_rms_m: f64,
+    /// Satellites not used, by reason.
+    pub skipped: SkipCounts,
+    residuals: [SppResidual; MAX_SATS],
+}
+
+impl SppSolution {
+    /// Post-fit residuals of the satellites used, in satellite order.
+    pub fn residuals(&self) -> &[SppResidual] {
+        &self.residuals[..self.n_used]
+    }
+}
+
+/// Per-satellite quantities fixed for the epoch (computed once, before the iterations).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    sat: SatId,
+    /// Pseudorange corrected for the satellite clock: P + c·dt_s, m.
+    corrected_m: f64,
+    /// Satellite position at emission, ECEF of the emission instant.
+    sat_pos_m: Ecef,
+    /// L1 ionosphere scale (1 for L1, 0 for ionosphere-free).
+    iono_scale: f64,
+}
+
+impl Candidate {
+    const EMPTY: Candidate =
+        Candidate { sat: SatId::gps(0), corrected_m: 0.0, sat_pos_m: Ecef::new(0.0, 0.0, 0.0), iono_scale: 0.0 };
+}
+
+/// The solver: configuration plus preallocated buffers; reuse one per receiver.
+#[derive(Debug, Clone)]
+pub struct SppSolver {
+    config: SppConfig,
+    candidates: [Candidate; MAX_SATS],
+    residuals: [SppResidual; MAX_SATS],
+}
+
+/// Code attributes tried on L1 for [`CodeCombination::L1`], in order.
+const L1_ATTRIBUTES: &[u8] = b"CWPXSLY";
+/// Attributes tried on L1 for the ionosphere-free combination (P(Y) first: the broadcast clock refers to it).
+const IF_L1_ATTRIBUTES: &[u8] = b"WPYCX";
+/// Attributes tried on L2 for the ionosphere-free combination.
+const IF_L2_ATTRIBUTES: &[u8] = b"WPYLSXC";
+
+/// The code value of a satellite for the configured combination, m, with the matching clock signal.
+fn code_of(obs: &SatObs, code: CodeCombination) -> Option<(f64, ClockSignal)> {
+    let ok = |v: f64| v.is_finite() && v != 0.0;
+    match code {
+        CodeCombination::L1 => {
+            let (_, v) = obs.find(b'C', b'1', L1_ATTRIBUTES)?;
+            ok(v.value).then_some((v.value, ClockSignal::L1))
+        }
+        CodeCombination::IonoFreeL1L2 => {
+            let (_, p1) = obs.find(b'C', b'1', IF_L1_ATTRIBUTES)?;
+            let (_, p2) = obs.find(b'C', b'2', IF_L2_ATTRIBUTES)?;
+            (ok(p1.value) && ok(p2.value))
+                .then(|| ((GAMMA_L1_L2 * p1.value - p2.value) / (GAMMA_L1_L2 - 1.0), ClockSignal::IonoFreeL1L2))
+        }
+    }
+}
+
+impl SppSolver {
+    /// A solver with `config`.
+    pub fn new(config: SppConfig) -> Self {
+        SppSolver { config, candidates: [Candidate::EMPTY; MAX_SATS], residuals: [SppResidual::EMPTY; MAX_SATS] }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SppConfig {
+        &self.config
+    }
+
+    /// Solves one epoch.
+    ///
+    /// `klobuchar`: the navigation file's ionosphere parameters (no ionosphere correction without them).
+    /// `seed`: a starting position (e.g. the previous solution or the header's approximate position); without
+    /// one the iteration starts at the centre of the Earth, which converges for GNSS geometry in ≤ 8 steps.
+    ///
+    /// Errors: [`OrbitError::TooFewSatellites`] (with [`SkipCounts`] reasons folded into the message numbers),
+    /// [`OrbitError::SingularGeometry`], [`OrbitError::NotConverged`]. Never panics on input.
+    pub fn solve(
+        &mut self,
+        epoch: &ObsEpoch,
+        store: &EphemerisStore,
+        klobuchar: Option<&KlobucharParams>,
+        seed: Option<&Ecef>,
+    ) -> Result<SppSolution, OrbitError> {
+        let cfg = self.config;
+        let mut skipped = SkipCounts::default();
+        let mut n_cand = 0usize;
+        for obs in &epoch.sats {
+            if obs.sat.constellation != Constellation::Gps {
+                skipped.unsupported_system += 1;
+                continue;
+            }
+            let Some((p_m, signal)) = code_of(obs, cfg.code) else {
+                skipped.no_code += 1;
+                continue;
+            };
+            let Ok(em) = store.emission_state(obs.sat, epoch.time, p_m) else {
+                skipped.no_ephemeris += 1;
+                continue;
+            };
+            if n_cand == MAX_SATS {
+                skipped.over_capacity += 1;
+                continue;
+            }
+            let dts = clock_bias_for_s(em.state.clock_bias_s, em.ephemeris, signal);
+            self.candidates[n_cand] = Candidate {
+                sat: obs.sat,
+                corrected_m: p_m + SPEED_OF_LIGHT_M_S * dts,
+                sat_pos_m: em.state.pos_m,
+                iono_scale: if signal == ClockSignal::L1 { 1.0 } else { 0.0 },
+            };
+            n_cand += 1;
+        }
+        let too_few = |used: usize, below_mask: usize| OrbitError::TooFewSatellites {
+            time: epoch.time,
+            used,
+            observed: epoch.sats.len(),
+            needed: N_UNKNOWNS,
+            no_ephemeris: skipped.no_ephemeris,
+            below_mask,
+        };
+        if n_cand < N_UNKNOWNS {
+            return Err(too_few(n_cand, 0));
+        }
+
+        let mut x = Vector4::new(0.0, 0.0, 0.0, 0.0);
+        if let Some(s) = seed {
+            if s.iter().all(|v| v.is_finite()) {
+                x = Vector4::new(s.x, s.y, s.z, 0.0);
+            }
+        }
+        let klob = if cfg.ionosphere { klobuchar } else { None };
+        let mut last_step = f64::INFINITY;
+        for iter in 1..=cfg.max_iterations {
+            let (n_used, below_mask, normal, rhs) = self.linearise(&x, n_cand, epoch.time, klob);
+            if n_used < N_UNKNOWNS {
+                return Err(too_few(n_used, below_mask));
+            }
+            let Some(chol) = normal.cholesky() else {
+                return Err(OrbitError::SingularGeometry { time: epoch.time, used: n_used });
+            };
+            let dx = chol.solve(&rhs);
+            if !dx.iter().all(|v| v.is_finite()) {
+                return Err(OrbitError::SingularGeometry { time: epoch.time, used: n_used });
+            }
+            x += dx;
+            last_step = dx.norm();
+            if last_step < cfg.convergence_m {
+                // Residuals, DOPs and counts at the converged estimate.
+                let (n_used, below_mask, _, _) = self.linearise(&x, n_cand, epoch.time, klob);
+                if n_used < N_UNKNOWNS {
+                    return Err(too_few(n_used, below_mask));
+                }
+                skipped.below_mask = below_mask;
+                let used = &self.residuals[..n_used];
+                let dops = dop::dops(used.iter().map(|r| (r.azimuth_rad, r.elevation_rad)))
+                    .ok_or(OrbitError::SingularGeometry { time: epoch.time, used: n_used })?;
+                let (sw, swv2) = used
+                    .iter()
+                    .fold((0.0, 0.0), |(a, b), r| (a + r.weight, b + r.weight * r.residual_m * r.residual_m));
+                return Ok(SppSolution {
+                    time: epoch.time,
+                    pos_m: Ecef::new(x[0], x[1], x[2]),
+                    clock_bias_s: x[3] / SPEED_OF_LIGHT_M_S,
+                    dops,
+                    n_used,
+                    iterations: iter,
+                    residual_rms_m: (swv2 / sw).sqrt(),
+                    skipped,
+                    residuals: self.residuals,
+                });
+            }
+        }
+        Err(OrbitError::NotConverged { time: epoch.time, iterations: cfg.max_iterations, last_step_m: last_step })
+    }
+
+    /// Builds the weighted normal equations about `x` and fills `self.residuals` with the pre-fit residuals of
+    /// the satellites used. Returns (used, below mask, N, b).
+    fn linearise(
+        &mut self,
+        x: &Vector4<f64>,
+        n_cand: usize,
+        t: GpsTime,
+        klob: Option<&KlobucharParams>,
+    ) -> (usize, usize, Matrix4<f64>, Vector4<f64>) {
+        let cfg = &self.config;
+        let rx = Ecef::new(x[0], x[1], x[2]);
+        let on_earth = rx.norm() > NEAR_SURFACE_M;
+        let geo = Geodetic::from_ecef(&rx);
+        let mut normal = Matrix4::<f64>::zeros();
+        let mut rhs = Vector4::<f64>::zeros();
+        let mut n_used = 0usize;
+        let mut below = 0usize;
+        for c in &self.candidates[..n_cand] {
+            let (range, sat_rot) = range_with_earth_rotation(&rx, &c.sat_pos_m);
+            if !(range > 0.0) {
+                continue;
+            }
+            let los = (sat_rot - rx) / range;
+            let (mut az, mut el, mut iono_m, mut tropo_m, mut weight) =
+                (0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 1.0);
+            if on_earth {
+                (az, el) = azimuth_elevation(&rx, &sat_rot);
+                if el < cfg.elevation_mask_rad {
+                    below += 1;
+                    continue;
+                }
+                if let Some(k) = klob {
+                    iono_m = c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el);
+                }
+                if cfg.troposphere {
+                    tropo_m = tropo::saastamoinen_delay_m(geo.lat_rad, geo.height_m, el, cfg.relative_humidity);
+                }
+                let s = el.sin();
+                weight = 1.0 / (cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s));
+            }
+            let v = c.corrected_m - (range + x[3] + iono_m + tropo_m);
+            let h = Vector4::new(-los.x, -los.y, -los.z, 1.0);
+            normal += h * h.transpose() * weight;
+            rhs += h * (weight * v);
+            self.residuals[n_used] =
+                SppResidual { sat: c.sat, residual_m: v, azimuth_rad: az, elevation_rad: el, weight, iono_m, tropo_m };
+            n_used += 1;
+        }
+        (n_used, below, normal, rhs)
+    }
+}
+
+/// Error of a solution against a known position, in the local frame of the truth: (east, north, up), m.
+pub fn enu_error_m(solution_m: &Ecef, truth_m: &Ecef) -> Ecef {
+    ecef_vector_to_enu(&(solution_m - truth_m), &Geodetic::from_ecef(truth_m))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::g06_0400;
+    use rtkwave_core::{EpochFlag, GpsEphemeris, ObsCode, ObsValue};
+
+    const UPC1: [f64; 3] = [4789013.0077, 176610.1555, 4195034.8091];
+
+    /// 24 satellites in 6 planes (the real G06 record's orbit, rotated in node and anomaly).
+    fn constellation() -> Vec<GpsEphemeris> {
+        let mut out = Vec::new();
+        for plane in 0..6 {
+            for slot in 0..4 {
+                let mut e = g06_0400();
+                e.sat = SatId::gps((plane * 4 + slot + 1) as u8);
+                e.omega0_rad += plane as f64 * std::f64::consts::FRAC_PI_3;
+                e.m0_rad += slot as f64 * std::f64::consts::FRAC_PI_2 + plane as f64 * 0.26;
+                e.tgd_s = -4.7e-9 + 1e-9 * slot as f64;
+                out.push(e);
+            }
+        }
+        out
+    }
+
+    fn klob() -> KlobucharParams {
+        // brdc0770.11n header ION ALPHA / ION BETA.
+        KlobucharParams {
+            alpha: [1.1176e-08, 7.4506e-09, -5.9605e-08, -5.9605e-08],
+            beta: [9.0112e+04, 0.0, -1.9661e+05, -6.5536e+04],
+        }
+    }
+
+    /// Pseudoranges (C1C and C2W) that a perfect receiver at `rx` with clock bias `dtr_s` measures: geometry with
+    /// Earth rotation, satellite clock with T_GD, Klobuchar (scaled by (f1/f)² on L2) and Saastamoinen delays.
+    fn synthetic_epoch(store: &EphemerisStore, rx: &Ecef, t: GpsTime, dtr_s: f64) -> ObsEpoch {
+        let c = SPEED_OF_LIGHT_M_S;
+        let geo = Geodetic::from_ecef(rx);
+        let mut sats = Vec::new();
+        for sat in store.satellites() {
+            let mut p1 = 2.2e7;
+            let mut p2 = 2.2e7;
+            let mut el = 0.0;
+            for _ in 0..6 {
+                let em = store.emission_state(sat, t, p1).unwrap();
+                let (rho, rot) = range_with_earth_rotation(rx, &em.state.pos_m);
+                let (az, e) = azimuth_elevation(rx, &rot);
+                el = e;
+                let i1 = iono::klobuchar_delay_l1_m(&klob(), t, geo.lat_rad, geo.lon_rad, az, e);
+                let trop = tropo::saastamoinen_delay_m(geo.lat_rad, geo.height_m, e, 0.5);
+                let dts = em.state.clock_bias_s;
+                let tgd = em.ephemeris.tgd_s;
+                p1 = rho + i1 + trop + c * dtr_s - c * (dts - tgd);
+                p2 = rho + GAMMA_L1_L2 * i1 + trop + c * dtr_s - c * (dts - GAMMA_L1_L2 * tgd);
+            }
+            if el < 0.0 {
+                continue;
+            }
+            let v = |value| ObsValue { value, lli: None, snr: None };
+            sats.push(SatObs {
+                sat,
+                signals: vec![(ObsCode::new("C1C").unwrap(), v(p1)), (ObsCode::new("C2W").unwrap(), v(p2))],
+            });
+        }
+        ObsEpoch { time: t, flag: EpochFlag::Ok, clock_offset_s: None, sats }
+    }
+
+    #[test]
+    fn recovers_position_and_clock_from_consistent_pseudoranges() {
+        let store = EphemerisStore::new(constellation());
+        let rx = Ecef::from(UPC1);
+        let t = GpsTime::from_week_tow(1575, 363_600.0);
+        let dtr = 3.1e-4;
+        let epoch = synthetic_epoch(&store, &rx, t, dtr);
+        let mut solver = SppSolver::new(SppConfig::default());
+        let sol = solver.solve(&epoch, &store, Some(&klob()), None).unwrap();
+        assert!(sol.n_used >= 5, "{}", sol.n_used);
+        assert!((sol.pos_m - rx).norm() < 1e-3, "{:?}", sol.pos_m - rx);
+        assert!((sol.clock_bias_s - dtr).abs() < 1e-11);
+        assert!(sol.residuals().iter().all(|r| r.residual_m.abs() < 1e-3 && r.elevation_rad >= 10f64.to_radians()));
+        assert_eq!(sol.n_used + sol.skipped.below_mask, epoch.sats.len());
+        assert!(sol.dops.pdop > 1.0 && sol.dops.pdop < 10.0 && sol.dops.gdop > sol.dops.pdop);
+
+        // The ionosphere-free combination needs neither T_GD nor the Klobuchar model.
+        let mut iflc = SppSolver::new(SppConfig { code: CodeCombination::IonoFreeL1L2, ..Default::default() });
+        let sol = iflc.solve(&epoch, &store, None, Some(&Ecef::new(4.7e6, 1.7e5, 4.2e6))).unwrap();
+        assert!((sol.pos_m - rx).norm() < 1e-3, "{:?}", sol.pos_m - rx);
+        assert!((sol.clock_bias_s - dtr).abs() < 1e-11);
+    }
+
+    #[test]
+    fn ignoring_the_ionosphere_costs_metres() {
+        let store = EphemerisStore::new(constellation());
+        let rx = Ecef::from(UPC1);
+        let t = GpsTime::from_week_tow(1575, 363_600.0);
+        let epoch = synthetic_epoch(&store, &rx, t, 0.0);
+        let mut solver = SppSolver::new(SppConfig { ionosphere: false, ..Default::default() });
+        let sol = solver.solve(&epoch, &store, Some(&klob()), None).unwrap();
+        let err = enu_error_m(&sol.pos_m, &rx);
+        // Klobuchar delays of a few metres, mostly common to all satellites, go into the clock and the height.
+        assert!(err.norm() > 0.5 && err.norm() < 30.0, "{err:?}");
+    }
+
+    #[test]
+    fn too_few_satellites_is_an_error_not_a_panic() {
+        let store = EphemerisStore::new(constellation());
+        let rx = Ecef::from(UPC1);
+        let t = GpsTime::from_week_tow(1575, 363_600.0);
+        let mut epoch = synthetic_epoch(&store, &rx, t, 0.0);
+        epoch.sats.truncate(3);
+        let mut solver = SppSolver::new(SppConfig::default());
+        match solver.solve(&epoch, &store, None, None) {
+            Err(OrbitError::TooFewSatellites { used: 3, observed: 3, needed: 4, .. }) => {}
+            other => panic!("unexpected {other:?}"),
+        }
+        // No ephemeris at all: counted as such.
+        let empty = EphemerisStore::new(Vec::new());
+        let epoch = synthetic_epoch(&store, &rx, t, 0.0);
+        match solver.solve(&epoch, &empty, None, None) {
+            Err(OrbitError::TooFewSatellites { used: 0, no_ephemeris, .. }) => {
+                assert_eq!(no_ephemeris, epoch.sats.len())
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        // Garbage values never panic.
+        let mut bad = synthetic_epoch(&store, &rx, t, 0.0);
+        for (i, s) in bad.sats.iter_mut().enumerate() {
+            s.signals[0].1.value = [f64::NAN, f64::INFINITY, -1.0, 1e30, 0.0][i % 5];
+        }
+        assert!(solver.solve(&bad, &store, None, None).is_err());
+    }
+}
