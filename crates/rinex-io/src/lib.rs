@@ -1,1 +1,36 @@
-//! rtkwave-rinex-io (under construction).
+//! # rtkwave-rinex-io
+//!
+//! RINEX in: observation files (RINEX 2.10/2.11/3.0x, plain, gzip, CRINEX 1 and 3) and GPS navigation
+//! files (RINEX 2 and 3, mixed too), read into `rtkwave-core` types.
+//!
+//! - [`read_obs`] / [`read_obs_with`] → [`ObsFile`]: [`ObsHeader`], `Vec<ObsEpoch>` (satellites sorted,
+//!   signals keyed by RINEX-3 code), events, [`ObsWarning`]s. Records are decoded by the `rinex` crate;
+//!   the header, the CRINEX hand-off and the integrity checks (truncation, gaps) are ours.
+//! - [`read_nav`] → [`NavFile`]: `Vec<GpsEphemeris>` and the Klobuchar parameters, by our own reader
+//!   (the `rinex` crate without its `nav` feature misreads RINEX 2 and some RINEX 3 navigation files).
+//! - [`map_obs_type`]: RINEX-2 types (C1, P1, P2, L1, L2, ...) to RINEX-3 codes (RTKLIB's convention).
+//! - [`RinexIoError`]: every error names the file, and the line or epoch where known.
+//!
+//! Modules: [`source`] (bytes, gzip, identification), [`header`], [`codes`], [`timescale`],
+//! [`obs`], [`nav`]; private: `crinex`, `scan`, `convert`, `guard` (panic containment), `fields`.
+
+pub mod codes;
+mod convert;
+mod crinex;
+pub mod error;
+mod fields;
+mod guard;
+pub mod header;
+pub mod nav;
+pub mod obs;
+mod scan;
+pub mod source;
+pub mod timescale;
+
+pub use codes::map_obs_type;
+pub use error::RinexIoError;
+pub use header::{ObsHeader, ObsTypes, RinexVersion};
+pub use nav::{read_nav, NavFile};
+pub use obs::{read_obs, read_obs_text, read_obs_with, ObsEvent, ObsFile, ObsReadOptions, ObsWarning};
+pub use source::FileId;
+pub use timescale::TimeSystem;

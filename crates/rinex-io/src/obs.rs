@@ -1,0 +1,290 @@
+//! Reading an observation file: [`read_obs`] → [`ObsFile`] (header facts, epochs, warnings).
+//!
+//! Steps: load (plain or gzip) → identify (RINEX 2/3 observation, CRINEX 1/3) → read the header
+//! ([`crate::header`]) → decompress CRINEX ([`crate::crinex`]) → structural walk of the records
+//! ([`crate::scan`]) → decode with the `rinex` crate (under a panic guard) → convert to core types →
+//! integrity checks (truncation, gaps, skipped epochs, header times).
+//!
+//! **Truncation policy.** A last epoch with fewer record lines than its epoch line declares, or whose
+//! last line was cut (the file ends without an end of line), or a file whose epochs stop before the
+//! header's `TIME OF LAST OBS`, is an error ([`RinexIoError::Truncated`]) by default. With
+//! [`ObsReadOptions::allow_truncated`] the incomplete epoch is dropped (its data may be cut mid-value)
+//! and a [`ObsWarning::Truncated`] is recorded instead. Gaps, epochs the decoder rejected and a stale
+//! `TIME OF FIRST OBS` are warnings in both modes.
+
+use crate::convert::{convert_epoch, flag_digit};
+use crate::guard::catch_panic;
+use crate::header::{parse_obs_header, ObsHeader};
+use crate::scan::{scan_body, RawEpoch};
+use crate::source::{identify, load_bytes, to_text, type_text};
+use crate::RinexIoError;
+use rinex::record::ParsingDiagnosticKind;
+use rtkwave_core::{EpochFlag, GpsTime, ObsEpoch};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Options of [`read_obs_with`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ObsReadOptions {
+    /// Accept a truncated file: drop its incomplete last epoch and report [`ObsWarning::Truncated`]
+    /// instead of failing with [`RinexIoError::Truncated`].
+    pub allow_truncated: bool,
+}
+
+/// An event epoch (flags 2–5) or cycle-slip records (flag 6): not observations, kept aside.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ObsEvent {
+    /// One-based line of the epoch line (in the decompressed text for CRINEX).
+    pub line: usize,
+    /// Time tag, when written.
+    pub time: Option<GpsTime>,
+    /// The flag.
+    pub flag: EpochFlag,
+    /// The special records as written (flags 2–5; empty for flag 6).
+    pub records: Vec<String>,
+}
+
+/// Something a reader of the data should know; the data read are still valid.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum ObsWarning {
+    /// Epochs missing between two epochs read: `missing` epochs at the nominal interval.
+    Gap {
+        /// Last epoch before the gap.
+        after: GpsTime,
+        /// First epoch after the gap.
+        before: GpsTime,
+        /// Epochs missing at the interval.
+        missing: u64,
+    },
+    /// `TIME OF FIRST OBS` differs from the first epoch read (a stale header).
+    HeaderFirstObsMismatch {
+        /// Header value.
+        header: GpsTime,
+        /// First epoch in the file.
+        first_epoch: GpsTime,
+    },
+    /// An epoch the `rinex` crate could not decode, skipped.
+    EpochSkipped {
+        /// One-based line where its block starts.
+        line: usize,
+        /// What the decoder said.
+        detail: String,
+    },
+    /// A line that belongs to no epoch (ignored).
+    StrayLine {
+        /// One-based line.
+        line: usize,
+        /// Its beginning.
+        text: String,
+    },
+    /// The file is truncated (only with [`ObsReadOptions::allow_truncated`]); the incomplete epoch was
+    /// dropped.
+    Truncated {
+        /// One-based line of the incomplete epoch, or the file's last line.
+        line: usize,
+        /// What is missing.
+        detail: String,
+    },
+}
+
+impl fmt::Display for ObsWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ObsWarning::Gap { after, before, missing } => {
+                write!(f, "gap of {missing} epoch(s) between {after} and {before}")
+            }
+            ObsWarning::HeaderFirstObsMismatch { header, first_epoch } => {
+                write!(f, "header TIME OF FIRST OBS {header} differs from the first epoch {first_epoch} (stale header)")
+            }
+            ObsWarning::EpochSkipped { line, detail } => write!(f, "line {line}: epoch skipped: {detail}"),
+            ObsWarning::StrayLine { line, text } => write!(f, "line {line}: line outside any epoch ignored: {text:?}"),
+            ObsWarning::Truncated { line, detail } => write!(f, "line {line}: truncated: {detail}"),
+        }
+    }
+}
+
+/// An observation file read into core types.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ObsFile {
+    /// The file read.
+    pub path: PathBuf,
+    /// Header facts.
+    pub header: ObsHeader,
+    /// Observation epochs (flags 0 and 1), in time order, satellites sorted by id.
+    pub epochs: Vec<ObsEpoch>,
+    /// Event epochs and cycle-slip records.
+    pub events: Vec<ObsEvent>,
+    /// Warnings (see the module documentation for what is a warning and what an error).
+    pub warnings: Vec<ObsWarning>,
+}
+
+impl ObsFile {
+    /// Nominal interval: the header's `INTERVAL`, else the smallest spacing between epochs, s.
+    pub fn interval_s(&self) -> Option<f64> {
+        self.header.interval_s.or_else(|| min_spacing_s(&self.epochs))
+    }
+}
+
+fn min_spacing_s(epochs: &[ObsEpoch]) -> Option<f64> {
+    epochs.windows(2).map(|w| w[1].time.diff_s(w[0].time)).filter(|d| *d > 0.0).min_by(|a, b| a.total_cmp(b))
+}
+
+/// Reads an observation file (RINEX 2.10/2.11/3.0x, plain or gzip, CRINEX 1/3); a truncated file is
+/// an error. See [`read_obs_with`].
+pub fn read_obs(path: impl AsRef<Path>) -> Result<ObsFile, RinexIoError> {
+    read_obs_with(path, ObsReadOptions::default())
+}
+
+/// Reads an observation file with options.
+pub fn read_obs_with(path: impl AsRef<Path>, options: ObsReadOptions) -> Result<ObsFile, RinexIoError> {
+    let path = path.as_ref();
+    let text = to_text(load_bytes(path)?);
+    read_obs_text(path, &text, options)
+}
+
+/// Reads observation data from text already in memory (`path` is used in messages only).
+pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result<ObsFile, RinexIoError> {
+    let id = identify(path, text)?;
+    if id.type_letter != 'O' {
+        return Err(RinexIoError::WrongType {
+            path: path.to_path_buf(),
+            expected: "observation",
+            found: type_text(text),
+        });
+    }
+    let parsed = parse_obs_header(path, text, &id)?;
+    let header = parsed.header;
+    let body_raw = text.get(parsed.body_offset..).unwrap_or("");
+    let first_body_line = header.lines + 1;
+    let body_plain;
+    let (body, line0) = match id.crinex {
+        Some(cv) => {
+            body_plain = crate::crinex::decompress(path, &parsed.patched, body_raw, cv, first_body_line)?;
+            // Line numbers then refer to the decompressed text (header without its 2 CRINEX lines).
+            (body_plain.as_str(), parsed.patched.lines().count() + 1)
+        }
+        None => (body_raw, first_body_line),
+    };
+
+    // Structural walk.
+    let types_of = |letter: char| {
+        let c = rtkwave_core::Constellation::from_letter(letter);
+        header
+            .obs_types
+            .iter()
+            .find(|t| Some(t.constellation) == c)
+            .or_else(|| header.obs_types.first())
+            .map(|t| t.written.len())
+            .unwrap_or(0)
+    };
+    let scan = scan_body(header.version.major, body, line0, header.time_system, types_of);
+
+    // Decode with the rinex crate.
+    let mut plain = String::with_capacity(parsed.patched.len() + body.len());
+    plain.push_str(&parsed.patched);
+    plain.push_str(body);
+    let decoded = catch_panic(|| rinex::Rinex::parse_with_diagnostics(&mut std::io::BufReader::new(plain.as_bytes())))
+        .map_err(|p| RinexIoError::Parse { path: path.to_path_buf(), detail: format!("rinex crate panicked: {p}") })?
+        .map_err(|e| RinexIoError::Parse { path: path.to_path_buf(), detail: e.to_string() })?;
+    let (rnx, diagnostics) = decoded;
+    drop(plain);
+    let Some(record) = rnx.record.as_obs() else {
+        return Err(RinexIoError::Parse { path: path.to_path_buf(), detail: "no observation record decoded".into() });
+    };
+
+    let mut warnings = Vec::new();
+    let mut events = Vec::new();
+    let event_lines: Vec<usize> = scan.epochs.iter().filter(|e| e.flag >= 2).map(|e| e.line).collect();
+    for d in &diagnostics {
+        if let ParsingDiagnosticKind::ObservationFailure(e) = &d.kind {
+            let line = line0 + d.record_line.saturating_sub(1);
+            if !event_lines.contains(&line) {
+                warnings.push(ObsWarning::EpochSkipped { line, detail: e.to_string() });
+            }
+        }
+    }
+    for (line, text) in &scan.stray_lines {
+        warnings.push(ObsWarning::StrayLine { line: *line, text: text.clone() });
+    }
+
+    // Truncation: the last epoch of the walk.
+    let mut drop_time: Option<GpsTime> = None;
+    if let Some(last) = scan.epochs.last().filter(|e| !e.complete()) {
+        let detail = truncation_detail(last);
+        if !options.allow_truncated {
+            return Err(RinexIoError::Truncated { path: path.to_path_buf(), line: last.line, detail });
+        }
+        warnings.push(ObsWarning::Truncated { line: last.line, detail });
+        drop_time = last.time;
+    }
+
+    let blank = header.time_system;
+    let mut cache = Vec::new();
+    let mut epochs: Vec<ObsEpoch> = Vec::with_capacity(record.len());
+    for (key, obs) in record.iter() {
+        let digit = flag_digit(key.flag);
+        if digit >= 2 {
+            continue;
+        }
+        let e = convert_epoch(header.version.major, blank, key.epoch, key.flag, obs, &mut cache);
+        if Some(e.time) == drop_time {
+            continue;
+        }
+        epochs.push(e);
+    }
+    for raw in scan.epochs.iter().filter(|e| e.flag >= 2) {
+        events.push(ObsEvent {
+            line: raw.line,
+            time: raw.time,
+            flag: EpochFlag::from_digit(raw.flag),
+            records: raw.records.clone(),
+        });
+    }
+    if epochs.is_empty() {
+        return Err(RinexIoError::NoEpochs { path: path.to_path_buf() });
+    }
+
+    // Header times and gaps.
+    let interval = header.interval_s.or_else(|| min_spacing_s(&epochs));
+    let first = epochs[0].time;
+    let last = epochs[epochs.len() - 1].time;
+    if let Some(h) = header.time_of_first_obs {
+        if h.diff_s(first).abs() > 1e-3 {
+            warnings.push(ObsWarning::HeaderFirstObsMismatch { header: h, first_epoch: first });
+        }
+    }
+    if let (Some(h), Some(dt)) = (header.time_of_last_obs, interval) {
+        if h.diff_s(last) > 0.5 * dt {
+            let missing = (h.diff_s(last) / dt).round() as u64;
+            let detail =
+                format!("epochs end at {last}, the header's TIME OF LAST OBS is {h} ({missing} epoch(s) missing)");
+            let line = header.lines + body.lines().count();
+            if !options.allow_truncated {
+                return Err(RinexIoError::Truncated { path: path.to_path_buf(), line, detail });
+            }
+            warnings.push(ObsWarning::Truncated { line, detail });
+        }
+    }
+    if let Some(dt) = interval {
+        for w in epochs.windows(2) {
+            let d = w[1].time.diff_s(w[0].time);
+            if d > 1.5 * dt {
+                let missing = (d / dt).round() as u64 - 1;
+                warnings.push(ObsWarning::Gap { after: w[0].time, before: w[1].time, missing });
+            }
+        }
+    }
+    Ok(ObsFile { path: path.to_path_buf(), header, epochs, events, warnings })
+}
+
+fn truncation_detail(e: &RawEpoch) -> String {
+    let when = e.time.map(|t| t.to_string()).unwrap_or_else(|| "(no time tag)".into());
+    if e.found_lines < e.expected_lines {
+        format!(
+            "last epoch {when} declares {} satellite(s) / record(s) ({} line(s)) but only {} line(s) follow",
+            e.declared, e.expected_lines, e.found_lines
+        )
+    } else {
+        format!("last epoch {when}: the file ends without an end of line, its last record line may be cut")
+    }
+}
