@@ -1,0 +1,520 @@
+//! The [`Differencer`]: the reusable builder that forms a [`DdEpoch`] from a base and a rover epoch.
+//!
+//! Per call of [`Differencer::form`]:
+//! 1. checks: epoch flags, positions, |t_rover − t_base| ≤ `max_time_offset_s`;
+//! 2. per receiver, satellite geometry at its own epoch ([`crate::geometry`]) for every satellite of a
+//!    configured constellation that has a code on one of its signals and a state from the source; the receiver
+//!    clock is estimated from the code residuals (or taken from [`ReceiverInput::clock_bias_s`]);
+//! 3. for each satellite seen at both receivers and each configured frequency, the first code and the first
+//!    phase attribute that **both** receivers observe; the channels go through each receiver's
+//!    [`SlipDetector`] (whatever the elevation, so a satellite under the mask keeps its continuity);
+//! 4. the elevation mask ([`crate::MaskAt`]); fewer than `min_satellites` distinct satellites is an error;
+//! 5. per frequency with ≥ 2 satellites: the reference ([`crate::reference::choose_reference`]); single
+//!    differences rover − base of the o−c; double differences `SD(s) − SD(ref)`, phase block then code block;
+//!    design rows; the covariance `R = D Q_SD Dᵀ` block by block: `R[i][j] = σ²_SD(ref) + δ_ij σ²_SD(s_i)` with
+//!    `σ²_SD = σ²_rover(e_rover) + σ²_base(e_base)` and `σ² = a² + b²/sin²e (+ C/N0 term)` (RTKLIB `ddcov`,
+//!    `varerr`); code and phase, and different frequencies, are uncorrelated.
+//!
+//! All buffers live in the differencer and in the caller's [`DdEpoch`]; after the first epochs (capacity
+//! reached) a call allocates nothing.
+
+use rtkwave_core::{Ecef, EpochFlag, ObsCode, ObsEpoch, SatId, SatObs};
+
+use crate::config::{DdConfig, MaskAt};
+use crate::epoch::{DdEpoch, DdGroup, DdObs, ReferenceChange, SatStatus, SdObs};
+use crate::geometry::{estimate_clock_s, ReceiverFrame, SatGeometry};
+use crate::ids::{DdKind, FreqId, PairId};
+use crate::reference::{choose_reference, Candidate};
+use crate::slip::{ChannelObs, SlipDetector, SlipFlags};
+use crate::source::SatelliteSource;
+use crate::DifferencingError;
+
+/// One receiver's input for an epoch.
+#[derive(Debug, Clone, Copy)]
+pub struct ReceiverInput<'a> {
+    /// The observation epoch as read (time tag in receiver time).
+    pub epoch: &'a ObsEpoch,
+    /// Position, ECEF m: known for the base, the linearisation point (SPP or filter prediction) for the rover.
+    pub position_m: Ecef,
+    /// Receiver clock bias, s (true time = tag − bias), e.g. from an SPP. `None`: estimated from the code
+    /// residuals at `position_m`. It sets the true times (matched time, Doppler test), not the geometry.
+    pub clock_bias_s: Option<f64>,
+}
+
+impl<'a> ReceiverInput<'a> {
+    /// Input with the clock estimated internally.
+    pub fn new(epoch: &'a ObsEpoch, position_m: Ecef) -> Self {
+        ReceiverInput { epoch, position_m, clock_bias_s: None }
+    }
+}
+
+/// A satellite/frequency seen at both receivers this epoch.
+#[derive(Debug, Clone, Copy)]
+struct Member {
+    sat: SatId,
+    signal: usize,
+    rover_geo: usize,
+    base_geo: usize,
+    phase_code: ObsCode,
+    code_code: ObsCode,
+    rover_phase_cycles: f64,
+    base_phase_cycles: f64,
+    rover_code_m: f64,
+    base_code_m: f64,
+    rover_cn0: f64,
+    base_cn0: f64,
+    rover_slip: Option<usize>,
+    base_slip: Option<usize>,
+    rover_flags: SlipFlags,
+    base_flags: SlipFlags,
+    in_mask: bool,
+}
+
+/// The reusable double-difference builder: configuration, reference satellites, slip-detection state and work
+/// buffers. One per base/rover pair; feed it epochs in time order.
+#[derive(Debug, Clone)]
+pub struct Differencer {
+    config: DdConfig,
+    wavelengths_m: Vec<f64>,
+    references: Vec<Option<SatId>>,
+    base_slips: SlipDetector,
+    rover_slips: SlipDetector,
+    base_geo: Vec<SatGeometry>,
+    rover_geo: Vec<SatGeometry>,
+    members: Vec<Member>,
+    candidates: Vec<Candidate>,
+    prev_used: Vec<(SatId, usize)>,
+    cur_used: Vec<(SatId, usize)>,
+    scratch: Vec<f64>,
+}
+
+impl Differencer {
+    /// A differencer for `config` (validated).
+    pub fn new(config: DdConfig) -> Result<Self, DifferencingError> {
+        config.validate()?;
+        let n = config.signals.len();
+        let primary: Vec<usize> = (0..n)
+            .map(|k| {
+                let c = config.signals[k].freq.constellation;
+                config.signals.iter().position(|s| s.freq.constellation == c).unwrap_or(k)
+            })
+            .collect();
+        let wavelengths_m = config.signals.iter().map(|s| s.freq.wavelength_m().unwrap_or(f64::NAN)).collect();
+        Ok(Differencer {
+            wavelengths_m,
+            references: vec![None; n],
+            base_slips: SlipDetector::new(primary.clone()),
+            rover_slips: SlipDetector::new(primary),
+            base_geo: Vec::with_capacity(64),
+            rover_geo: Vec::with_capacity(64),
+            members: Vec::with_capacity(64 * n),
+            candidates: Vec::with_capacity(64),
+            prev_used: Vec::with_capacity(64 * n),
+            cur_used: Vec::with_capacity(64 * n),
+            scratch: Vec::with_capacity(64),
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &DdConfig {
+        &self.config
+    }
+
+    /// The current reference satellite of `freq`, if any.
+    pub fn reference(&self, freq: FreqId) -> Option<SatId> {
+        let k = self.config.signals.iter().position(|s| s.freq == freq)?;
+        self.references[k]
+    }
+
+    /// Forgets references, slip history and previous membership (e.g. after a data gap or a restart).
+    pub fn reset(&mut self) {
+        self.references.iter_mut().for_each(|r| *r = None);
+        self.base_slips.reset();
+        self.rover_slips.reset();
+        self.prev_used.clear();
+    }
+
+    /// Forms the double differences of one matched epoch into `out` (overwritten). See the module docs for the
+    /// steps. On error `out` is left cleared of observations, and the slip detectors still advance (so a
+    /// skipped epoch does not break continuity).
+    pub fn form<S: SatelliteSource + ?Sized>(
+        &mut self,
+        base: &ReceiverInput<'_>,
+        rover: &ReceiverInput<'_>,
+        source: &S,
+        out: &mut DdEpoch,
+    ) -> Result<(), DifferencingError> {
+        clear_epoch(out);
+        let (bt, rt) = (base.epoch.time, rover.epoch.time);
+        out.base_tag = bt;
+        out.rover_tag = rt;
+        out.time = rt;
+        let base_reset = check_receiver("base", base)?;
+        let rover_reset = check_receiver("rover", rover)?;
+        let offset_s = rt.diff_s(bt);
+        if offset_s.abs() > self.config.max_time_offset_s {
+            return Err(DifferencingError::EpochsTooFarApart {
+                base: bt,
+                rover: rt,
+                offset_s,
+                tolerance_s: self.config.max_time_offset_s,
+            });
+        }
+
+        // 2. Geometry and clocks per receiver.
+        let base_frame = ReceiverFrame::new(base.position_m);
+        let rover_frame = ReceiverFrame::new(rover.position_m);
+        fill_geometry(&self.config, &base_frame, base.epoch, source, &mut self.base_geo);
+        fill_geometry(&self.config, &rover_frame, rover.epoch, source, &mut self.rover_geo);
+        out.n_base_sats = self.base_geo.len();
+        out.n_rover_sats = self.rover_geo.len();
+        let base_clock =
+            base.clock_bias_s.or_else(|| estimate_clock_s(&self.base_geo, &mut self.scratch)).unwrap_or(0.0);
+        let rover_clock =
+            rover.clock_bias_s.or_else(|| estimate_clock_s(&self.rover_geo, &mut self.scratch)).unwrap_or(0.0);
+        out.base_clock_s = base_clock;
+        out.rover_clock_s = rover_clock;
+        out.time = rt.add_s(-rover_clock);
+
+        // 3. Common satellites, signal choice, slip detection.
+        self.members.clear();
+        self.base_slips.begin_epoch();
+        self.rover_slips.begin_epoch();
+        let (mut i, mut j) = (0, 0);
+        while i < self.rover_geo.len() && j < self.base_geo.len() {
+            let (rs, bs) = (self.rover_geo[i].sat, self.base_geo[j].sat);
+            if rs < bs {
+                i += 1;
+                continue;
+            }
+            if bs < rs {
+                j += 1;
+                continue;
+            }
+            let (Some(ro), Some(bo)) = (rover.epoch.sat(rs), base.epoch.sat(bs)) else {
+                i += 1;
+                j += 1;
+                continue;
+            };
+            for (k, spec) in self.config.signals.iter().enumerate() {
+                if spec.freq.constellation != rs.constellation {
+                    continue;
+                }
+                let band = spec.freq.band;
+                let Some((phase_code, rp, bp)) = common_obs(ro, bo, b'L', band, &spec.phase_attributes) else {
+                    continue;
+                };
+                let Some((code_code, rc, bc)) = common_obs(ro, bo, b'C', band, &spec.code_attributes) else {
+                    continue;
+                };
+                let lam = self.wavelengths_m[k];
+                let doppler = |o: &SatObs| o.get(ObsCode([b'D', band, phase_code.0[2]])).map_or(f64::NAN, |v| v.value);
+                let cn0 = |o: &SatObs| o.get(ObsCode([b'S', band, phase_code.0[2]])).map_or(f64::NAN, |v| v.value);
+                let ch = |phase: &rtkwave_core::ObsValue, code: f64, o: &SatObs| ChannelObs {
+                    attribute: phase_code.0[2],
+                    phase_cycles: phase.value,
+                    code_m: code,
+                    doppler_hz: doppler(o),
+                    lli: phase.lli.unwrap_or(0),
+                    wavelength_m: lam,
+                };
+                let rover_slip = self.rover_slips.observe(rs, k, ch(rp, rc.value, ro));
+                let base_slip = self.base_slips.observe(bs, k, ch(bp, bc.value, bo));
+                self.members.push(Member {
+                    sat: rs,
+                    signal: k,
+                    rover_geo: i,
+                    base_geo: j,
+                    phase_code,
+                    code_code,
+                    rover_phase_cycles: rp.value,
+                    base_phase_cycles: bp.value,
+                    rover_code_m: rc.value,
+                    base_code_m: bc.value,
+                    rover_cn0: cn0(ro),
+                    base_cn0: cn0(bo),
+                    rover_slip,
+                    base_slip,
+                    rover_flags: SlipFlags::NONE,
+                    base_flags: SlipFlags::NONE,
+                    in_mask: false,
+                });
+            }
+            i += 1;
+            j += 1;
+        }
+        self.base_slips.finish_epoch(bt, bt.add_s(-base_clock), base_reset, &self.config.slips);
+        self.rover_slips.finish_epoch(rt, rt.add_s(-rover_clock), rover_reset, &self.config.slips);
+
+        // 4. Flags and mask.
+        let mask = self.config.elevation_mask_rad;
+        for m in self.members.iter_mut() {
+            m.rover_flags = m.rover_slip.map_or(SlipFlags::NEW, |x| self.rover_slips.flags(x));
+            m.base_flags = m.base_slip.map_or(SlipFlags::NEW, |x| self.base_slips.flags(x));
+            let er = self.rover_geo[m.rover_geo].elevation_rad;
+            let eb = self.base_geo[m.base_geo].elevation_rad;
+            m.in_mask = er >= mask && (self.config.mask_at == MaskAt::Rover || eb >= mask);
+        }
+        let mut n_common = 0;
+        let mut last: Option<SatId> = None;
+        for m in self.members.iter().filter(|m| m.in_mask) {
+            if last != Some(m.sat) {
+                n_common += 1;
+                last = Some(m.sat);
+            }
+        }
+        out.n_common = n_common;
+        if n_common == 0 {
+            return Err(DifferencingError::NoCommonSatellites {
+                base: bt,
+                rover: rt,
+                base_sats: self.base_geo.len(),
+                rover_sats: self.rover_geo.len(),
+            });
+        }
+        if n_common < self.config.min_satellites {
+            return Err(DifferencingError::TooFewSatellites {
+                rover: rt,
+                found: n_common,
+                needed: self.config.min_satellites,
+            });
+        }
+
+        // 5. Per frequency: reference, SDs, DDs.
+        self.cur_used.clear();
+        for k in 0..self.config.signals.len() {
+            self.form_signal(k, out);
+        }
+        fill_covariance(out);
+        // Lost since the previous formed epoch.
+        for &(sat, k) in &self.prev_used {
+            if !self.cur_used.contains(&(sat, k)) {
+                out.lost.push((sat, self.config.signals[k].freq));
+            }
+        }
+        std::mem::swap(&mut self.prev_used, &mut self.cur_used);
+        Ok(())
+    }
+
+    fn form_signal(&mut self, k: usize, out: &mut DdEpoch) {
+        let freq = self.config.signals[k].freq;
+        let lam = self.wavelengths_m[k];
+        self.candidates.clear();
+        for m in self.members.iter().filter(|m| m.signal == k && m.in_mask) {
+            self.candidates.push(Candidate {
+                sat: m.sat,
+                elevation_rad: self.rover_geo[m.rover_geo].elevation_rad,
+                slipped: (m.rover_flags | m.base_flags).breaks_continuity(),
+            });
+        }
+        if self.candidates.len() < 2 {
+            return;
+        }
+        let Some((reference, reason)) = choose_reference(self.references[k], &self.candidates, &self.config.reference)
+        else {
+            return;
+        };
+        if let Some(reason) = reason {
+            out.reference_changes.push(ReferenceChange { freq, old: self.references[k], new: reference, reason });
+        }
+        self.references[k] = Some(reference);
+        let w = &self.config.weighting;
+        let sat0 = out.sats.len();
+        let sd0 = out.sds.len();
+        let mut ref_member = None;
+        // SatStatus and SDs (phase first, then code), in satellite order.
+        for kind in [DdKind::Phase, DdKind::Code] {
+            for m in self.members.iter().filter(|m| m.signal == k && m.in_mask) {
+                let rg = &self.rover_geo[m.rover_geo];
+                let bg = &self.base_geo[m.base_geo];
+                let computed = rg.model_m() - bg.model_m();
+                let (noise, snr_c, observed) = match kind {
+                    DdKind::Phase => {
+                        (&w.phase, w.snr.map(|s| s.phase_c_m), lam * (m.rover_phase_cycles - m.base_phase_cycles))
+                    }
+                    DdKind::Code => (&w.code, w.snr.map(|s| s.code_c_m), m.rover_code_m - m.base_code_m),
+                };
+                let var = |el: f64, cn0: f64| {
+                    let mut v = noise.variance_m2(el);
+                    if let (Some(s), Some(c)) = (w.snr, snr_c) {
+                        if cn0.is_finite() {
+                            v += c * c * 10f64.powf((s.cn0_ref_dbhz - cn0) / 10.0);
+                        }
+                    }
+                    v
+                };
+                let variance_m2 = var(rg.elevation_rad, m.rover_cn0) + var(bg.elevation_rad, m.base_cn0);
+                out.sds.push(SdObs { sat: m.sat, freq, kind, omc_m: observed - computed, variance_m2 });
+                if kind == DdKind::Phase {
+                    if m.sat == reference {
+                        ref_member = Some(*m);
+                    }
+                    out.sats.push(SatStatus {
+                        sat: m.sat,
+                        freq,
+                        elevation_rover_rad: rg.elevation_rad,
+                        elevation_base_rad: bg.elevation_rad,
+                        azimuth_rover_rad: rg.azimuth_rad,
+                        rover_flags: m.rover_flags,
+                        base_flags: m.base_flags,
+                        is_reference: m.sat == reference,
+                        joined: !self.prev_used.contains(&(m.sat, k)),
+                        phase_code: m.phase_code,
+                        code_code: m.code_code,
+                    });
+                    self.cur_used.push((m.sat, k));
+                }
+            }
+        }
+        let Some(rm) = ref_member else { return };
+        let n_sats = out.sats.len() - sat0;
+        let ref_idx = out.sats[sat0..].iter().position(|s| s.is_reference).map_or(sat0, |p| sat0 + p);
+        let e_ref = self.rover_geo[rm.rover_geo].los;
+        let el_ref = self.rover_geo[rm.rover_geo].elevation_rad;
+        let ref_flags = rm.rover_flags | rm.base_flags;
+        for (b, kind) in [DdKind::Phase, DdKind::Code].into_iter().enumerate() {
+            let block = sd0 + b * n_sats;
+            let start = out.obs.len();
+            let sd_ref = out.sds[block + (ref_idx - sat0)];
+            for q in 0..n_sats {
+                let st = out.sats[sat0 + q];
+                if st.is_reference {
+                    continue;
+                }
+                let sd = out.sds[block + q];
+                let m = self.members.iter().find(|m| m.signal == k && m.sat == st.sat).copied().unwrap_or(rm);
+                let rg = &self.rover_geo[m.rover_geo];
+                let bg = &self.base_geo[m.base_geo];
+                let rr = &self.rover_geo[rm.rover_geo];
+                let br = &self.base_geo[rm.base_geo];
+                let computed_m = (rg.model_m() - bg.model_m()) - (rr.model_m() - br.model_m());
+                let d = e_ref - rg.los;
+                out.obs.push(DdObs {
+                    pair: PairId { reference, sat: st.sat, freq },
+                    kind,
+                    wavelength_m: lam,
+                    observed_m: (sd.omc_m - sd_ref.omc_m) + computed_m,
+                    computed_m,
+                    design: [d.x, d.y, d.z],
+                    elevation_sat_rad: st.elevation_rover_rad,
+                    elevation_ref_rad: el_ref,
+                    slip: st.slipped(),
+                    sat_index: sat0 + q,
+                });
+            }
+            out.groups.push(DdGroup {
+                freq,
+                kind,
+                reference,
+                reference_elevation_rad: el_ref,
+                reference_flags: ref_flags,
+                start,
+                len: out.obs.len() - start,
+            });
+        }
+    }
+}
+
+fn clear_epoch(out: &mut DdEpoch) {
+    out.groups.clear();
+    out.obs.clear();
+    out.sds.clear();
+    out.sats.clear();
+    out.lost.clear();
+    out.reference_changes.clear();
+    out.covariance_m2.clear();
+    out.n_common = 0;
+    out.n_base_sats = 0;
+    out.n_rover_sats = 0;
+    out.base_clock_s = 0.0;
+    out.rover_clock_s = 0.0;
+}
+
+/// Epoch flag and position checks; returns whether the receiver was reset (flag 1).
+fn check_receiver(receiver: &'static str, input: &ReceiverInput<'_>) -> Result<bool, DifferencingError> {
+    let p = input.position_m;
+    if !(p.iter().all(|v| v.is_finite()) && p.norm() > 1.0e6) {
+        return Err(DifferencingError::InvalidPosition {
+            receiver,
+            time: input.epoch.time,
+            x_m: p.x,
+            y_m: p.y,
+            z_m: p.z,
+        });
+    }
+    match input.epoch.flag {
+        EpochFlag::Ok => Ok(false),
+        EpochFlag::PowerFailure => Ok(true),
+        flag => Err(DifferencingError::NotObservationEpoch { receiver, time: input.epoch.time, flag }),
+    }
+}
+
+/// The first code of `kind` on `band` with an attribute in priority order that both satellites observe with a
+/// finite value.
+fn common_obs<'o>(
+    rover: &'o SatObs,
+    base: &'o SatObs,
+    kind: u8,
+    band: u8,
+    attributes: &[u8],
+) -> Option<(ObsCode, &'o rtkwave_core::ObsValue, &'o rtkwave_core::ObsValue)> {
+    attributes.iter().find_map(|&a| {
+        let code = ObsCode([kind, band, a]);
+        let r = rover.get(code).filter(|v| v.value.is_finite() && v.value != 0.0)?;
+        let b = base.get(code).filter(|v| v.value.is_finite() && v.value != 0.0)?;
+        Some((code, r, b))
+    })
+}
+
+/// Geometry of every satellite of `epoch` with a configured constellation, a code and a source state.
+fn fill_geometry<S: SatelliteSource + ?Sized>(
+    config: &DdConfig,
+    frame: &ReceiverFrame,
+    epoch: &ObsEpoch,
+    source: &S,
+    out: &mut Vec<SatGeometry>,
+) {
+    out.clear();
+    for so in &epoch.sats {
+        let pr = config
+            .signals
+            .iter()
+            .filter(|s| s.freq.constellation == so.sat.constellation)
+            .find_map(|s| so.find(b'C', s.freq.band, &s.code_attributes).map(|(_, v)| v.value))
+            .filter(|v| v.is_finite() && *v > 0.0);
+        if let Some(pr) = pr {
+            if let Some(g) = frame.satellite(source, so.sat, epoch.time, pr) {
+                out.push(g);
+            }
+        }
+    }
+}
+
+/// R = D Q_SD Dᵀ per group (module docs), zero between groups. Groups come in pairs (phase, code) per
+/// frequency over the same satellites; the SDs of a frequency are its phase SDs then its code SDs, each in the
+/// order of its entries in `sats`.
+fn fill_covariance(out: &mut DdEpoch) {
+    let n = out.obs.len();
+    out.covariance_m2.clear();
+    out.covariance_m2.resize(n * n, 0.0);
+    let (mut sd_block, mut sat_block) = (0, 0);
+    for g in (0..out.groups.len()).step_by(2) {
+        let n_sats = out.groups[g].len + 1;
+        let ref_pos = out.sats[sat_block..sat_block + n_sats].iter().position(|s| s.is_reference).unwrap_or(0);
+        for b in 0..2 {
+            let Some(grp) = out.groups.get(g + b).copied() else { break };
+            let sds = sd_block + b * n_sats;
+            let v_ref = out.sds[sds + ref_pos].variance_m2;
+            for i in grp.range() {
+                for j in grp.range() {
+                    out.covariance_m2[i * n + j] = v_ref;
+                }
+                let q = out.obs[i].sat_index - sat_block;
+                out.covariance_m2[i * n + i] += out.sds[sds + q].variance_m2;
+            }
+        }
+        sd_block += 2 * n_sats;
+        sat_block += n_sats;
+    }
+}
