@@ -1,1 +1,53 @@
-//! rtkwave-wavelet (under construction).
+//! # rtkwave-wavelet
+//!
+//! Discrete wavelet transforms for plain `f64` series, with PyWavelets' names, coefficient layout, lengths and
+//! values, and a sliding-window wavelet denoiser. No GNSS dependency: usable by anyone who needs a DWT in Rust.
+//!
+//! * [`wavelet`]: the filter banks — `haar`, `db1`–`db10`, `sym2`–`sym10`, `coif1`–`coif5`, `bior`/`rbio`
+//!   1.1 1.3 1.5 2.2 2.4 2.6 2.8 3.1 3.3 3.5 3.7 3.9 4.4 5.5 6.8 (spline pairs exact, from [`tables`]).
+//! * [`mode`]: boundary extensions `zero`, `constant`, `symmetric` (half-point), `reflect` (whole-point),
+//!   `periodic`, `smooth`, `periodization`.
+//! * [`dwt`]: one analysis / synthesis step (`pywt.dwt` / `pywt.idwt`), allocation-free `_into` forms.
+//! * [`multilevel`]: the Mallat pyramid — [`Dwt`] plan (no allocation per transform), [`wavedec`], [`waverec`].
+//! * [`threshold`]: hard / soft shrinkage, MAD noise estimate, universal threshold, level-dependent rule.
+//! * [`denoise`]: one-shot denoising and the newest-sample projection weights.
+//! * [`swt`]: stationary (à trous) transform and inverse (`pywt.swt` / `pywt.iswt`).
+//! * [`estimator`]: [`SlidingEstimator`], the windowed multipath estimator of de Souza, Monico & Pagamisse
+//!   (2009) in its paper and causal forms.
+//!
+//! See `docs/wavelet.md` for the τ = 4 degeneracy and the effect of the boundary mode, with this crate's numbers.
+//!
+//! ```
+//! use rtkwave_wavelet::{wavedec, waverec, Mode, Wavelet};
+//! let w = Wavelet::new("bior3.5")?;
+//! let x: Vec<f64> = (0..64).map(|i| (i as f64 / 5.0).sin()).collect();
+//! let c = wavedec(&x, &w, Mode::Periodization, 2)?;
+//! assert_eq!(c.iter().map(Vec::len).collect::<Vec<_>>(), [16, 16, 32]);
+//! let r = waverec(&c, &w, Mode::Periodization)?;
+//! assert!(r.iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-12));
+//! # Ok::<(), rtkwave_wavelet::WaveletError>(())
+//! ```
+
+pub mod denoise;
+pub mod dwt;
+pub mod error;
+pub mod estimator;
+pub mod mode;
+pub mod multilevel;
+pub mod swt;
+pub mod tables;
+pub mod threshold;
+pub mod wavelet;
+
+pub use denoise::{denoise, newest_sample_weights};
+pub use dwt::{dwt, dwt_into, dwt_len, dwt_max_level, idwt, idwt_into, idwt_len};
+pub use error::WaveletError;
+pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, SlidingEstimator, MIN_WINDOW};
+pub use mode::Mode;
+pub use multilevel::{wavedec, waverec, Dwt};
+pub use swt::{iswt, swt, swt_max_level};
+pub use threshold::{
+    hard_threshold, mad_sigma, median_abs, soft_threshold, threshold, universal_threshold, NoiseSigma, ShrinkSummary,
+    ThresholdKind, ThresholdRule, ThresholdScope,
+};
+pub use wavelet::{spline_pair, wavelet_names, Family, Wavelet, WAVELET_NAMES};

@@ -1,0 +1,255 @@
+//! Sliding-window wavelet estimator for one time series (the multipath estimate of de Souza, Monico &
+//! Pagamisse 2009, and a causal variant).
+//!
+//! At each new sample k the estimator takes a window of τ samples, decomposes it ([`crate::Dwt`]), applies the
+//! threshold rule (hard universal threshold on the finest details in the paper), reconstructs, and returns the
+//! reconstruction at the window's newest position:
+//!
+//! * [`EstimatorMode::Paper`]: window `k−τ+1 … k`; the estimate for k is the reconstruction at k. The estimate
+//!   therefore contains part of sample k's own noise (METHOD-NOTES §1.4: at τ = 4 under periodisation it is
+//!   exactly `(x[k−1] + x[k])/2`).
+//! * [`EstimatorMode::Causal`]: window `k−τ … k−1`; the estimate for k is a one-step extrapolation of that
+//!   reconstruction ([`Extrapolation`]), so a correction built from it does not consume the residual of k.
+//!
+//! Steady-state updates do not allocate: the window ring buffer, the DWT plan and all scratch space are
+//! allocated in [`SlidingEstimator::new`] (checked by `tests/no_alloc.rs` with a counting allocator).
+
+use crate::error::WaveletError;
+use crate::mode::Mode;
+use crate::multilevel::Dwt;
+use crate::threshold::{highpass_gains, shrink, ShrinkSummary, ThresholdRule};
+use crate::wavelet::Wavelet;
+
+/// Smallest window accepted: two finest coefficients for a median and a second level (METHOD-NOTES §1.4).
+pub const MIN_WINDOW: usize = 4;
+
+/// Which samples the window holds when the estimate for sample k is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum EstimatorMode {
+    /// Window `k−τ+1 … k` (the paper's).
+    Paper,
+    /// Window `k−τ … k−1` plus one-step extrapolation.
+    Causal,
+}
+
+/// One-step extrapolation of the denoised window in [`EstimatorMode::Causal`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Extrapolation {
+    /// `ŷ[k] = ŷ[k−1]` (zero-order hold).
+    Hold,
+    /// `ŷ[k] = 2 ŷ[k−1] − ŷ[k−2]` (linear, from the last two reconstructed samples).
+    Linear,
+}
+
+/// Configuration of a [`SlidingEstimator`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimatorConfig {
+    /// Window length τ (≥ [`MIN_WINDOW`]).
+    pub window: usize,
+    /// Filter bank.
+    pub wavelet: Wavelet,
+    /// Decomposition levels (≥ 1).
+    pub levels: usize,
+    /// Boundary mode.
+    pub mode: Mode,
+    /// Threshold rule.
+    pub rule: ThresholdRule,
+    /// Paper or causal window.
+    pub estimator_mode: EstimatorMode,
+    /// Extrapolation used by the causal mode.
+    pub extrapolation: Extrapolation,
+}
+
+impl EstimatorConfig {
+    /// The paper's configuration: one level, periodisation, hard universal threshold with MAD σ on the finest
+    /// details, window `k−τ+1 … k`.
+    pub fn paper(wavelet: Wavelet, window: usize) -> Self {
+        EstimatorConfig {
+            window,
+            wavelet,
+            levels: 1,
+            mode: Mode::Periodization,
+            rule: ThresholdRule::PAPER,
+            estimator_mode: EstimatorMode::Paper,
+            extrapolation: Extrapolation::Hold,
+        }
+    }
+}
+
+/// Sliding-window wavelet estimator for one series. Call [`SlidingEstimator::push`] once per sample and
+/// [`SlidingEstimator::reset`] on a gap (cycle slip, missing epoch).
+#[derive(Debug, Clone)]
+pub struct SlidingEstimator {
+    window: usize,
+    estimator_mode: EstimatorMode,
+    extrapolation: Extrapolation,
+    rule: ThresholdRule,
+    ring: Vec<f64>,
+    head: usize,
+    filled: usize,
+    work: Vec<f64>,
+    recon: Vec<f64>,
+    scratch: Vec<f64>,
+    gains: Vec<f64>,
+    plan: Dwt,
+    last: Option<ShrinkSummary>,
+}
+
+impl SlidingEstimator {
+    /// Build the estimator and allocate everything it will need.
+    pub fn new(config: EstimatorConfig) -> Result<Self, WaveletError> {
+        if config.window < MIN_WINDOW {
+            return Err(WaveletError::WindowTooShort { window: config.window, min: MIN_WINDOW });
+        }
+        config.rule.validate()?;
+        let gains = highpass_gains(config.wavelet.dec_lo(), config.wavelet.dec_hi(), config.levels.min(32));
+        let plan = Dwt::new(config.wavelet, config.mode, config.window, config.levels)?;
+        let finest = plan.detail(1).map_or(0, <[f64]>::len);
+        Ok(SlidingEstimator {
+            window: config.window,
+            estimator_mode: config.estimator_mode,
+            extrapolation: config.extrapolation,
+            rule: config.rule,
+            ring: vec![0.0; config.window],
+            head: 0,
+            filled: 0,
+            work: vec![0.0; config.window],
+            recon: vec![0.0; config.window],
+            scratch: vec![0.0; finest],
+            gains,
+            plan,
+            last: None,
+        })
+    }
+
+    /// Window length τ.
+    pub fn window(&self) -> usize {
+        self.window
+    }
+
+    /// Samples currently held (at most τ).
+    pub fn filled(&self) -> usize {
+        self.filled
+    }
+
+    /// Forget every sample (call on a gap or cycle slip); the next estimate comes after a full window again.
+    pub fn reset(&mut self) {
+        self.head = 0;
+        self.filled = 0;
+        self.last = None;
+    }
+
+    /// Add the sample of epoch k and return the estimate for epoch k, once enough samples are held
+    /// (τ in paper mode, τ previous ones in causal mode). A non-finite sample is treated as a gap: the
+    /// estimator resets and returns `None`.
+    pub fn push(&mut self, sample: f64) -> Option<f64> {
+        if !sample.is_finite() {
+            self.reset();
+            return None;
+        }
+        match self.estimator_mode {
+            EstimatorMode::Paper => {
+                self.store(sample);
+                if self.filled < self.window {
+                    return None;
+                }
+                self.denoise_window();
+                Some(self.recon[self.window - 1])
+            }
+            EstimatorMode::Causal => {
+                let estimate = if self.filled == self.window {
+                    self.denoise_window();
+                    let last = self.recon[self.window - 1];
+                    Some(match self.extrapolation {
+                        Extrapolation::Hold => last,
+                        Extrapolation::Linear => 2.0 * last - self.recon[self.window - 2],
+                    })
+                } else {
+                    None
+                };
+                self.store(sample);
+                estimate
+            }
+        }
+    }
+
+    /// Threshold statistics of the most recent estimate.
+    pub fn last_summary(&self) -> Option<ShrinkSummary> {
+        self.last
+    }
+
+    /// Denoised reconstruction of the most recent window, oldest to newest (valid after an estimate).
+    pub fn last_reconstruction(&self) -> &[f64] {
+        &self.recon
+    }
+
+    fn store(&mut self, sample: f64) {
+        self.ring[self.head] = sample;
+        self.head = (self.head + 1) % self.window;
+        self.filled = (self.filled + 1).min(self.window);
+    }
+
+    fn denoise_window(&mut self) {
+        // When full, `head` points at the oldest sample.
+        for (i, w) in self.work.iter_mut().enumerate() {
+            *w = self.ring[(self.head + i) % self.window];
+        }
+        // Lengths match by construction, so these cannot fail; keep the previous output if they ever did.
+        if self.plan.forward(&self.work).is_err() {
+            return;
+        }
+        self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));
+        let _ = self.plan.inverse(&mut self.recon);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn window_too_short_is_an_error() {
+        let w = Wavelet::new("bior3.5").unwrap();
+        let e = SlidingEstimator::new(EstimatorConfig::paper(w, 3)).unwrap_err();
+        assert_eq!(e, WaveletError::WindowTooShort { window: 3, min: 4 });
+    }
+
+    #[test]
+    fn tau4_paper_mode_is_mean_of_last_two() {
+        let w = Wavelet::new("bior3.5").unwrap();
+        let mut est = SlidingEstimator::new(EstimatorConfig::paper(w, 4)).unwrap();
+        let x = [0.3, -1.2, 2.5, 0.7, -0.4, 1.9, 3.3, -2.2];
+        for (k, &v) in x.iter().enumerate() {
+            let e = est.push(v);
+            if k < 3 {
+                assert_eq!(e, None);
+            } else {
+                let mean = 0.5 * (x[k - 1] + x[k]);
+                assert!((e.unwrap() - mean).abs() < 1e-14, "k={k}");
+                let s = est.last_summary().unwrap();
+                assert_eq!((s.zeroed_finest, s.count_finest), (2, 2));
+            }
+        }
+    }
+
+    #[test]
+    fn causal_mode_uses_only_previous_samples_and_reset_restarts() {
+        let w = Wavelet::new("haar").unwrap();
+        let mut cfg = EstimatorConfig::paper(w, 4);
+        cfg.estimator_mode = EstimatorMode::Causal;
+        let mut est = SlidingEstimator::new(cfg).unwrap();
+        let x = [1.0, 2.0, 3.0, 5.0, 100.0, 8.0];
+        let out: Vec<Option<f64>> = x.iter().map(|&v| est.push(v)).collect();
+        assert_eq!(&out[..4], &[None, None, None, None]);
+        // Estimate for k = 4 from x[0..4] = [1, 2, 3, 5]: haar periodisation keeps pair means -> last value 4,
+        // independent of x[4] = 100.
+        assert!((out[4].unwrap() - 4.0).abs() < 1e-14);
+        // k = 5 from [2, 3, 5, 100]: mean of the last pair, 52.5.
+        assert!((out[5].unwrap() - 52.5).abs() < 1e-12);
+        est.reset();
+        assert_eq!(est.filled(), 0);
+        assert_eq!(est.push(1.0), None);
+        assert_eq!(est.push(f64::NAN), None);
+        assert_eq!(est.filled(), 0);
+    }
+}
