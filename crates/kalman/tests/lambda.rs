@@ -1,0 +1,244 @@
+//! LAMBDA against brute force, Z unimodularity, the classic 3-D example.
+
+use proptest::prelude::*;
+use rtkwave_kalman::faer::Mat;
+use rtkwave_kalman::{bootstrap_success_rate, Lambda};
+
+/// Inverse of a small SPD matrix by Gauss–Jordan (independent of the crate's code).
+fn inverse(q: &Mat<f64>) -> Mat<f64> {
+    let n = q.nrows();
+    let mut a = q.clone();
+    let mut inv = Mat::<f64>::identity(n, n);
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap();
+        for k in 0..n {
+            let t = a[(c, k)];
+            a[(c, k)] = a[(p, k)];
+            a[(p, k)] = t;
+            let t = inv[(c, k)];
+            inv[(c, k)] = inv[(p, k)];
+            inv[(p, k)] = t;
+        }
+        let d = a[(c, c)];
+        for k in 0..n {
+            a[(c, k)] /= d;
+            inv[(c, k)] /= d;
+        }
+        for r in 0..n {
+            if r != c {
+                let f = a[(r, c)];
+                for k in 0..n {
+                    a[(r, k)] -= f * a[(c, k)];
+                    inv[(r, k)] -= f * inv[(c, k)];
+                }
+            }
+        }
+    }
+    inv
+}
+
+fn norm2(qi: &Mat<f64>, a: &[f64], z: &[f64]) -> f64 {
+    let n = a.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            s += (a[i] - z[i]) * qi[(i, j)] * (a[j] - z[j]);
+        }
+    }
+    s
+}
+
+/// Two best integer vectors by exhaustive enumeration of the box that must contain them; None if too large.
+fn brute_force(a: &[f64], q: &Mat<f64>, max_points: f64) -> Option<[(f64, Vec<f64>); 2]> {
+    let n = a.len();
+    let qi = inverse(q);
+    let r: Vec<f64> = a.iter().map(|x| x.round()).collect();
+    // Upper bound of the second-best norm: the best two of round(â) and its 2n unit neighbours.
+    let mut bounds: Vec<f64> = vec![norm2(&qi, a, &r)];
+    for k in 0..n {
+        for d in [-1.0, 1.0] {
+            let mut z = r.clone();
+            z[k] += d;
+            bounds.push(norm2(&qi, a, &z));
+        }
+    }
+    bounds.sort_by(f64::total_cmp);
+    let chi2 = bounds[1] * (1.0 + 1e-9);
+    // |z_i − â_i| ≤ √(χ² Q_ii) on the ellipsoid.
+    let lo: Vec<i64> = (0..n).map(|i| (a[i] - (chi2 * q[(i, i)]).sqrt()).floor() as i64).collect();
+    let hi: Vec<i64> = (0..n).map(|i| (a[i] + (chi2 * q[(i, i)]).sqrt()).ceil() as i64).collect();
+    let points: f64 = (0..n).map(|i| (hi[i] - lo[i] + 1) as f64).product();
+    if points > max_points {
+        return None;
+    }
+    let mut best: [(f64, Vec<f64>); 2] = [(f64::INFINITY, vec![]), (f64::INFINITY, vec![])];
+    let mut z: Vec<i64> = lo.clone();
+    loop {
+        let zf: Vec<f64> = z.iter().map(|&v| v as f64).collect();
+        let s = norm2(&qi, a, &zf);
+        if s < best[0].0 {
+            best[1] = std::mem::replace(&mut best[0], (s, zf));
+        } else if s < best[1].0 {
+            best[1] = (s, zf);
+        }
+        let mut k = 0;
+        loop {
+            if k == n {
+                return Some(best);
+            }
+            z[k] += 1;
+            if z[k] <= hi[k] {
+                break;
+            }
+            z[k] = lo[k];
+            k += 1;
+        }
+    }
+}
+
+/// Exact integer determinant (Bareiss) of an integer-valued matrix.
+fn det_integer(m: &Mat<f64>) -> i128 {
+    let n = m.nrows();
+    let mut a: Vec<Vec<i128>> = (0..n).map(|i| (0..n).map(|j| m[(i, j)] as i128).collect()).collect();
+    let mut sign = 1i128;
+    let mut prev = 1i128;
+    for k in 0..n {
+        if a[k][k] == 0 {
+            match (k + 1..n).find(|&i| a[i][k] != 0) {
+                Some(i) => {
+                    a.swap(i, k);
+                    sign = -sign;
+                }
+                None => return 0,
+            }
+        }
+        for i in k + 1..n {
+            for j in k + 1..n {
+                a[i][j] = (a[i][j] * a[k][k] - a[i][k] * a[k][j]) / prev;
+            }
+        }
+        prev = a[k][k];
+    }
+    sign * a[n - 1][n - 1]
+}
+
+#[test]
+fn classic_three_dimensional_example() {
+    // Teunissen's LAMBDA example (de Jonge & Tiberius 1996; LAMBDA toolbox demo): â and Q_â.
+    let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
+    let a = [5.45, 3.10, 2.97];
+    let mut lam = Lambda::with_capacity(3, 10_000);
+    let s = lam.solve(&a, q.as_ref()).unwrap();
+    let bf = brute_force(&a, &q, 1e7).unwrap();
+    assert_eq!(lam.best(), &bf[0].1[..]);
+    assert_eq!(lam.second(), &bf[1].1[..]);
+    assert!((s.squared_norms[0] - bf[0].0).abs() < 1e-9);
+    assert!((s.squared_norms[1] - bf[1].0).abs() < 1e-9);
+    // The published solution of this example.
+    assert_eq!(lam.best(), &[5.0, 3.0, 4.0]);
+    // Decorrelation makes the conditional variances far more even than those of Q_â itself, and the
+    // bootstrapped success rate is that of the decorrelated d_i.
+    let d = lam.conditional_variances();
+    assert!((bootstrap_success_rate(d) - s.bootstrap_success_rate).abs() < 1e-15);
+    let det_q: f64 = d.iter().product();
+    let det_direct = 6.290 * (6.292 * 6.288 - 2.340 * 2.340) - 5.978 * (5.978 * 6.288 - 2.340 * 0.544)
+        + 0.544 * (5.978 * 2.340 - 6.292 * 0.544);
+    assert!((det_q - det_direct).abs() < 1e-9 * det_direct, "det preserved by unimodular Z");
+    assert_eq!(det_integer(&lam.z_matrix().to_owned()).abs(), 1);
+}
+
+fn spd_strategy() -> impl Strategy<Value = (Vec<f64>, Mat<f64>)> {
+    (1usize..=4).prop_flat_map(|n| {
+        (
+            proptest::collection::vec(-30.0f64..30.0, n),
+            proptest::collection::vec(-1.5f64..1.5, n * n),
+            proptest::collection::vec(0.05f64..1.0, n),
+        )
+            .prop_map(move |(a, g, dg)| {
+                // Q = G Gᵀ + diag(δ): SPD, often strongly correlated.
+                let g = Mat::from_fn(n, n, |i, j| g[i * n + j]);
+                let mut q = &g * g.transpose();
+                for i in 0..n {
+                    q[(i, i)] += dg[i];
+                }
+                (a, q)
+            })
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn lambda_equals_brute_force((a, q) in spd_strategy()) {
+        let bf = brute_force(&a, &q, 4e5);
+        prop_assume!(bf.is_some());
+        let bf = bf.unwrap();
+        let mut lam = Lambda::with_capacity(4, 1_000_000);
+        let s = lam.solve(&a, q.as_ref()).unwrap();
+        let tol = 1e-8 * (1.0 + bf[1].0);
+        prop_assert!((s.squared_norms[0] - bf[0].0).abs() < tol, "best {} vs {}", s.squared_norms[0], bf[0].0);
+        prop_assert!((s.squared_norms[1] - bf[1].0).abs() < tol, "second {} vs {}", s.squared_norms[1], bf[1].0);
+        if bf[1].0 - bf[0].0 > tol {
+            prop_assert_eq!(lam.best(), &bf[0].1[..]);
+        }
+        // Candidates are integers.
+        for v in lam.best().iter().chain(lam.second()) {
+            prop_assert_eq!(*v, v.round());
+        }
+    }
+
+    #[test]
+    fn z_is_unimodular((a, q) in spd_strategy()) {
+        let mut lam = Lambda::with_capacity(4, 1_000_000);
+        lam.solve(&a, q.as_ref()).unwrap();
+        let z = lam.z_matrix().to_owned();
+        let w = lam.z_inverse_transpose().to_owned();
+        let n = z.nrows();
+        for i in 0..n {
+            for j in 0..n {
+                prop_assert_eq!(z[(i, j)], z[(i, j)].round());
+                prop_assert_eq!(w[(i, j)], w[(i, j)].round());
+            }
+        }
+        prop_assert_eq!(det_integer(&z).abs(), 1);
+        // Wᵀ Z = I exactly.
+        let wz = w.transpose() * &z;
+        for i in 0..n {
+            for j in 0..n {
+                prop_assert_eq!(wz[(i, j)], if i == j { 1.0 } else { 0.0 });
+            }
+        }
+        // Zᵀ Q Z equals Lᵀ D L of the reduced factors; |L_ij| ≤ ½.
+        let l = lam.decorrelated_factor().to_owned();
+        let d = lam.conditional_variances().to_vec();
+        let qz = z.transpose() * &q * &z;
+        for i in 0..n {
+            for j in 0..n {
+                let r: f64 = (0..n).map(|k| l[(k, i)] * d[k] * l[(k, j)]).sum();
+                prop_assert!((qz[(i, j)] - r).abs() < 1e-9 * (1.0 + qz[(i, j)].abs()));
+                if j < i {
+                    prop_assert!(l[(i, j)].abs() <= 0.5 + 1e-9);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn rejects_bad_input() {
+    let mut lam = Lambda::with_capacity(3, 1000);
+    let q = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 2.0 });
+    assert!(matches!(lam.solve(&[0.2, 0.3], q.as_ref()), Err(rtkwave_kalman::KalmanError::NotPositiveDefinite { .. })));
+    let q = Mat::<f64>::identity(2, 2);
+    assert!(matches!(lam.solve(&[f64::NAN, 0.3], q.as_ref()), Err(rtkwave_kalman::KalmanError::NonFinite { .. })));
+    assert!(matches!(lam.solve(&[0.1], q.as_ref()), Err(rtkwave_kalman::KalmanError::DimensionMismatch { .. })));
+    let q4 = Mat::<f64>::identity(4, 4);
+    assert!(matches!(lam.solve(&[0.1; 4], q4.as_ref()), Err(rtkwave_kalman::KalmanError::CapacityExceeded { .. })));
+}
+
+#[test]
+fn success_rate_one_dimensional() {
+    // n = 1: P_s = 2Φ(1/(2σ)) − 1; σ = 0.25 cycle ⇒ 2Φ(2) − 1 = 0.954 499 736 103 642.
+    assert!((bootstrap_success_rate(&[0.0625]) - 0.954_499_736_103_642).abs() < 1e-13);
+}
