@@ -153,13 +153,13 @@ impl NominalConstellation {
         }
     }
 
-    /// Ephemerides of all 24 slots with t_oe on multiples of `spacing_s` (counted from the GPS epoch) from
-    /// the last one at or before `start` to the first one at or after `end`, so every instant of
-    /// [start, end] is within spacing/2 (≤ 2 h) of a t_oe. Sorted by satellite, then t_oe.
+    /// Ephemerides of all 24 slots with t_oe on multiples of `spacing_s` (counted from the GPS epoch): the
+    /// t_oe nearest `start` to the t_oe nearest `end`, so every instant of [start, end] is within
+    /// spacing/2 (≤ 2 h, inside the 4 h fit interval) of one of them. Sorted by satellite, then t_oe.
     pub fn ephemerides(&self, start: GpsTime, end: GpsTime, spacing_s: f64) -> Vec<GpsEphemeris> {
         let spacing_ns = (spacing_s * 1e9).round() as i64;
-        let first = start.nanos().div_euclid(spacing_ns) * spacing_ns;
-        let last = (end.nanos() + spacing_ns - 1).div_euclid(spacing_ns) * spacing_ns;
+        let nearest = |t: GpsTime| (t.nanos() + spacing_ns / 2).div_euclid(spacing_ns) * spacing_ns;
+        let (first, last) = (nearest(start), nearest(end));
         let mut out = Vec::new();
         for i in 0..NOMINAL_SLOTS.len() {
             let mut toe = first;
@@ -203,11 +203,12 @@ mod tests {
     fn ephemeris_grid_covers_session() {
         let c = NominalConstellation { semi_major_axis_m: 26_561_760.0, inclination_rad: 55f64.to_radians() };
         let start = GpsTime::from_calendar(2024, 6, 24, 12, 30, 0.0).unwrap();
-        let end = start.add_s(1000.0);
-        let e = c.ephemerides(start, end, 7200.0);
+        let e = c.ephemerides(start, start.add_s(1000.0), 7200.0);
+        assert_eq!(e.len(), 24, "one record per satellite: t_oe 12:00 is within 1 h of the whole session");
+        assert_eq!(e[0].toe, GpsTime::from_calendar(2024, 6, 24, 12, 0, 0.0).unwrap());
+        let e = c.ephemerides(start, start.add_s(7200.0), 7200.0);
         let g01: Vec<_> = e.iter().filter(|x| x.sat == SatId::gps(1)).collect();
         assert_eq!(g01.len(), 2, "toe 12:00 and 14:00 at 2 h spacing");
-        assert_eq!(g01[0].toe, GpsTime::from_calendar(2024, 6, 24, 12, 0, 0.0).unwrap());
         assert_eq!(g01[1].toe, GpsTime::from_calendar(2024, 6, 24, 14, 0, 0.0).unwrap());
         assert_eq!(e.len(), 48);
         for x in &e {

@@ -6,7 +6,7 @@
 //! - P = ρ + c(dt_r − dt_s,b) + I_b + T_trop + MP_code + ε_P (+ outlier)
 //! - Φ [cycles] = (ρ + c(dt_r − dt_s,b) − I_b + T_trop + MP_phase + ε_Φ)/λ_b + N
 //! - D [Hz] = −(ρ̇ + c(ḋt_r − ḋt_s))/λ_b + ε_D
-//! - S [dB-Hz] = C/N0(e) + 10 log10|1 + α e^{iθ}|²
+//! - S [dB-Hz] = C/N0(e) + 10 log10|1 + α e^{iθ}|², rounded to 0.25 dB-Hz
 //!
 //! with ρ the light-time range with Sagnac ([`crate::geometry`]), dt_s,b = dt_sv − k_b T_GD
 //! (IS-GPS-200 §20.3.3.3.3.2), I and T_trop computed at the base's elevation and applied to both receivers
@@ -335,6 +335,8 @@ pub fn simulate_with(
                 let iono_l1 = scenario.atmosphere.iono_zenith_l1_m * iono_mapping(el_atm);
                 let tropo = scenario.atmosphere.tropo_zenith_m / el_atm.max(3f64.to_radians()).sin();
                 let cn0_clean = noise.cn0_horizon_dbhz + (noise.cn0_zenith_dbhz - noise.cn0_horizon_dbhz) * el.sin();
+                // C/N0 is reported at 0.25 dB-Hz resolution, as geodetic receivers do.
+                let quantise_cn0 = |x: f64| (x * 4.0).round() / 4.0;
                 let mut signals_out = Vec::with_capacity(4 * nb);
                 for (b, sig) in signals.iter().enumerate() {
                     let (mut mp_code, mut mp_phase, mut cn0) = (0.0, 0.0, cn0_clean);
@@ -446,6 +448,7 @@ pub fn simulate_with(
                         + SPEED_OF_LIGHT_M_S * (clock_cfg[r].drift_s_per_s - g.sat_clock_drift))
                         / sig.wavelength_m
                         + e_dopp;
+                    let cn0 = quantise_cn0(cn0);
                     let ssi = Some(ssi_from_cn0(cn0));
                     let v = |value: f64, lli: Option<u8>| ObsValue { value, lli, snr: ssi };
                     signals_out.push((sig.code, v(code, None)));
