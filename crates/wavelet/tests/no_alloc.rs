@@ -38,6 +38,11 @@ fn allocations() -> usize {
 
 #[test]
 fn steady_state_updates_do_not_allocate() {
+    // The counter sees allocations made on this thread.
+    let before = allocations();
+    let probe = std::hint::black_box(vec![1u8; 16]);
+    assert!(allocations() > before, "counting allocator inactive");
+    drop(probe);
     let configs = [
         ("bior3.5", 4, Mode::Periodization, EstimatorMode::Paper, ThresholdRule::PAPER, 1),
         ("rbio3.5", 16, Mode::Symmetric, EstimatorMode::Causal, ThresholdRule::PAPER, 2),
