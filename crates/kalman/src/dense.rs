@@ -11,11 +11,24 @@ use faer::{Accum, MatMut, MatRef, Par};
 use crate::error::{KalmanError, Result};
 
 /// A column-major matrix buffer with a fixed capacity `rows_max × cols_max` (column stride `rows_max`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub(crate) struct Buf {
     data: Vec<f64>,
     stride: usize,
     cols_max: usize,
+}
+
+impl Clone for Buf {
+    fn clone(&self) -> Self {
+        Self { data: self.data.clone(), stride: self.stride, cols_max: self.cols_max }
+    }
+
+    /// Reuses the allocation (`Vec::clone_from`): no allocation when the capacities match.
+    fn clone_from(&mut self, source: &Self) {
+        self.data.clone_from(&source.data);
+        self.stride = source.stride;
+        self.cols_max = source.cols_max;
+    }
 }
 
 impl Buf {
