@@ -62,6 +62,13 @@ pub fn read_nav(path: impl AsRef<Path>) -> Result<NavFile, RinexIoError> {
     read_nav_text(path, &text)
 }
 
+/// Reads navigation data from the bytes of a file already in memory (plain or gzip; `path` is used in
+/// messages only).
+pub fn read_nav_bytes(path: &Path, bytes: Vec<u8>) -> Result<NavFile, RinexIoError> {
+    let text = to_text(crate::source::decode_bytes(path, bytes)?);
+    read_nav_text(path, &text)
+}
+
 /// Reads navigation data from text already in memory (`path` is used in messages only).
 pub fn read_nav_text(path: &Path, text: &str) -> Result<NavFile, RinexIoError> {
     let id = identify(path, text)?;

@@ -142,6 +142,13 @@ pub fn read_obs_with(path: impl AsRef<Path>, options: ObsReadOptions) -> Result<
     read_obs_text(path, &text, options)
 }
 
+/// Reads observation data from the bytes of a file already in memory (plain, gzip or CRINEX; `path` is
+/// used in messages only).
+pub fn read_obs_bytes(path: &Path, bytes: Vec<u8>, options: ObsReadOptions) -> Result<ObsFile, RinexIoError> {
+    let text = to_text(crate::source::decode_bytes(path, bytes)?);
+    read_obs_text(path, &text, options)
+}
+
 /// Reads observation data from text already in memory (`path` is used in messages only).
 pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result<ObsFile, RinexIoError> {
     let id = identify(path, text)?;

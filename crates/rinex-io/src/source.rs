@@ -23,6 +23,11 @@ pub struct FileId {
 /// Reads the whole file, gunzips it when it starts with the gzip magic bytes, and checks it is not empty.
 pub(crate) fn load_bytes(path: &Path) -> Result<Vec<u8>, RinexIoError> {
     let raw = std::fs::read(path).map_err(|source| RinexIoError::Io { path: path.to_path_buf(), source })?;
+    decode_bytes(path, raw)
+}
+
+/// Gunzips `raw` when it starts with the gzip magic bytes and checks it is not empty (`path`: messages).
+pub(crate) fn decode_bytes(path: &Path, raw: Vec<u8>) -> Result<Vec<u8>, RinexIoError> {
     if raw.is_empty() {
         return Err(RinexIoError::Empty { path: path.to_path_buf() });
     }
