@@ -165,8 +165,8 @@ impl Differencer {
         // 2. Geometry and clocks per receiver.
         let base_frame = ReceiverFrame::new(base.position_m);
         let rover_frame = ReceiverFrame::new(rover.position_m);
-        fill_geometry(&self.config, &base_frame, base.epoch, source, &mut self.base_geo);
-        fill_geometry(&self.config, &rover_frame, rover.epoch, source, &mut self.rover_geo);
+        fill_geometry(&self.config, &base_frame, base.epoch, rt, source, &mut self.base_geo);
+        fill_geometry(&self.config, &rover_frame, rover.epoch, rt, source, &mut self.rover_geo);
         out.n_base_sats = self.base_geo.len();
         out.n_rover_sats = self.rover_geo.len();
         let base_clock =
@@ -467,11 +467,13 @@ fn common_obs<'o>(
     })
 }
 
-/// Geometry of every satellite of `epoch` with a configured constellation, a code and a source state.
+/// Geometry of every satellite of `epoch` with a configured constellation, a code and a source state
+/// (ephemeris record chosen at `t_select`, common to both receivers).
 fn fill_geometry<S: SatelliteSource + ?Sized>(
     config: &DdConfig,
     frame: &ReceiverFrame,
     epoch: &ObsEpoch,
+    t_select: rtkwave_core::GpsTime,
     source: &S,
     out: &mut Vec<SatGeometry>,
 ) {
@@ -484,7 +486,7 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
             .find_map(|s| so.find(b'C', s.freq.band, &s.code_attributes).map(|(_, v)| v.value))
             .filter(|v| v.is_finite() && *v > 0.0);
         if let Some(pr) = pr {
-            if let Some(g) = frame.satellite(source, so.sat, epoch.time, pr) {
+            if let Some(g) = frame.satellite(source, so.sat, epoch.time, pr, t_select) {
                 out.push(g);
             }
         }

@@ -86,21 +86,23 @@ impl ReceiverFrame {
     }
 
     /// Geometry of `sat` for a receiver epoch tagged `t_tag` with pseudorange `pseudorange_m`, from `source`
-    /// (module docs, steps 1–2). `None` when the source has no state, or the result is not finite.
+    /// with its ephemeris record chosen at `t_select` (module docs, steps 1–2; [`SatelliteSource`]). `None`
+    /// when the source has no state, or the result is not finite.
     pub fn satellite<S: SatelliteSource + ?Sized>(
         &self,
         source: &S,
         sat: SatId,
         t_tag: GpsTime,
         pseudorange_m: f64,
+        t_select: GpsTime,
     ) -> Option<SatGeometry> {
         if !pseudorange_m.is_finite() || pseudorange_m <= 0.0 {
             return None;
         }
         let t0 = t_tag.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
-        let s0 = source.state_at(sat, t0)?;
+        let s0 = source.state_selected(sat, t0, t_select)?;
         let t_tx = t0.add_s(-s0.clock_bias_s);
-        let st = source.state_at(sat, t_tx)?;
+        let st = source.state_selected(sat, t_tx, t_select)?;
         let mut rot = st.pos_m;
         let mut range = (rot - self.pos_m).norm();
         for _ in 0..3 {
@@ -179,7 +181,7 @@ mod tests {
         let tag = t_ref.add_s(t_rx_s + clock);
         let p = range_true + SPEED_OF_LIGHT_M_S * clock;
         let frame = ReceiverFrame::new(rx);
-        let g = frame.satellite(&source, SatId::gps(1), tag, p).unwrap();
+        let g = frame.satellite(&source, SatId::gps(1), tag, p, tag).unwrap();
         assert!((g.range_m - range_true).abs() < 1e-6, "range {} vs {}", g.range_m, range_true);
         let mut scratch = Vec::new();
         let est = estimate_clock_s(&[g], &mut scratch).unwrap();

@@ -1,16 +1,31 @@
 //! How satellite states come in: a small trait, implemented by any `Fn(SatId, GpsTime) -> Option<SatState>`
-//! closure, so that the broadcast-ephemeris store of `rtkwave-orbit`, a precise-orbit interpolator or a
-//! synthetic geometry in a test all plug in the same way.
+//! closure (synthetic geometry in tests) and by `rtkwave-orbit`'s broadcast [`EphemerisStore`].
+//!
+//! **One record per epoch.** Both receivers of an epoch must see a satellite through the same ephemeris
+//! record: broadcast clock (and orbit) polynomials of consecutive records differ by up to a few ns, which
+//! would not cancel in the single difference if the base's emission time picked one record and the rover's,
+//! milliseconds later, the next. The differencer therefore calls [`SatelliteSource::state_selected`] with a
+//! selection time common to both receivers (the rover's time tag).
 
 use rtkwave_core::{GpsTime, SatId, SatState};
+use rtkwave_orbit::EphemerisStore;
 
 /// A source of satellite states.
 pub trait SatelliteSource {
     /// The state of `sat` at the (true, GPST) signal emission time `t_emission`: ECEF position and velocity in
     /// the Earth-fixed frame **of the emission epoch** (no Earth-rotation correction: the differencer applies it,
-    /// knowing the receiver), clock bias (with the relativistic term) and drift. `None` when the satellite has no
-    /// usable ephemeris (unknown, unhealthy, out of its fit interval): that satellite is then skipped.
+    /// knowing the receiver), clock bias (with the relativistic term; a group delay common to both receivers
+    /// may be left out, it cancels) and drift. `None` when the satellite has no usable ephemeris (unknown,
+    /// unhealthy, out of its fit interval): that satellite is then skipped.
     fn state_at(&self, sat: SatId, t_emission: GpsTime) -> Option<SatState>;
+
+    /// As [`SatelliteSource::state_at`], choosing the ephemeris record (where there is a choice) by
+    /// `t_select` rather than by `t_emission`, so that base and rover use the same record (module docs).
+    /// The default ignores `t_select`.
+    fn state_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<SatState> {
+        let _ = t_select;
+        self.state_at(sat, t_emission)
+    }
 }
 
 impl<F> SatelliteSource for F
@@ -19,5 +34,18 @@ where
 {
     fn state_at(&self, sat: SatId, t_emission: GpsTime) -> Option<SatState> {
         self(sat, t_emission)
+    }
+}
+
+/// GPS broadcast ephemerides (IS-GPS-200 via `rtkwave-orbit`): the record is selected at `t_select` (healthy,
+/// in its fit interval, nearest t_oe; [`EphemerisStore::select`]) and evaluated at the emission time. The
+/// clock excludes T_GD, which is the same for both receivers and cancels in the differences.
+impl SatelliteSource for EphemerisStore {
+    fn state_at(&self, sat: SatId, t_emission: GpsTime) -> Option<SatState> {
+        self.sat_state(sat, t_emission).ok()
+    }
+
+    fn state_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<SatState> {
+        rtkwave_orbit::broadcast::sat_state(self.select(sat, t_select).ok()?, t_emission).ok()
     }
 }
