@@ -115,11 +115,14 @@ pub const SPLINE_PAIRS: [SplinePair; 12] = [
     ),
 ];
 
+/// `(Nr, Nd, dec_lo, rec_lo)` of one irrational biorthogonal pair.
+pub type IrrationalPair = (u32, u32, &'static [f64], &'static [f64]);
+
 /// Irrational biorthogonal pairs: (Nr, Nd, dec_lo, rec_lo) in PyWavelets' layout. PyWavelets' tables are
 /// accurate to ~1e-12; these were refined like the orthogonal ones (halfband condition on `rec_lo ∗ dec_lo`,
 /// `Σ = √2` each, symmetry, zeros at π: 4.4 → 4/4 (CDF 9/7, centre tap 0.8526986790094034), 5.5 → dec 4 / rec 6,
 /// 6.8 → dec 8 / rec 6), `tools/refine_orthogonal_filters.py`.
-pub const IRRATIONAL_BIOR: [(u32, u32, &[f64], &[f64]); 3] = [
+pub const IRRATIONAL_BIOR: [IrrationalPair; 3] = [
     (
         4,
         4,

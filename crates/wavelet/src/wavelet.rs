@@ -171,7 +171,7 @@ impl Wavelet {
     ) -> Result<Self, WaveletError> {
         let bad = |reason: String| WaveletError::InvalidFilterBank { name: name.to_string(), reason };
         let f = dec_lo.len();
-        if f < 2 || f % 2 != 0 {
+        if f < 2 || f & 1 == 1 {
             return Err(bad(format!("filter length {f} must be even and at least 2")));
         }
         for (label, v) in [("dec_hi", &dec_hi), ("rec_lo", &rec_lo), ("rec_hi", &rec_hi)] {
