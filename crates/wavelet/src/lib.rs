@@ -45,7 +45,7 @@ pub use error::WaveletError;
 pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, SlidingEstimator, MIN_WINDOW};
 pub use mode::Mode;
 pub use multilevel::{wavedec, waverec, Dwt};
-pub use swt::{iswt, swt, swt_max_level};
+pub use swt::{iswt, swt, swt_max_level, SwtLevel};
 pub use threshold::{
     hard_threshold, mad_sigma, median_abs, soft_threshold, threshold, universal_threshold, NoiseSigma, ShrinkSummary,
     ThresholdKind, ThresholdRule, ThresholdScope,

@@ -12,6 +12,9 @@ use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::wavelet::Wavelet;
 
+/// One level of the stationary transform: `(cA_j, cD_j)`, each as long as the signal.
+pub type SwtLevel = (Vec<f64>, Vec<f64>);
+
 /// Deepest level the stationary transform allows for `n` samples: the number of times 2 divides n
 /// (PyWavelets `swt_max_level`).
 pub fn swt_max_level(n: usize) -> usize {
@@ -58,10 +61,10 @@ fn swt_level(x: &[f64], lo: &[f64], hi: &[f64], step: usize, a: &mut [f64], d: &
 
 /// Multi-level stationary transform (PyWavelets `pywt.swt(x, wavelet, level)`), returning
 /// `[(cA_n, cD_n), …, (cA_1, cD_1)]`. The length must be divisible by `2^level`.
-pub fn swt(x: &[f64], wavelet: &Wavelet, level: usize) -> Result<Vec<(Vec<f64>, Vec<f64>)>, WaveletError> {
+pub fn swt(x: &[f64], wavelet: &Wavelet, level: usize) -> Result<Vec<SwtLevel>, WaveletError> {
     let n = x.len();
     check(n, level)?;
-    let mut out: Vec<(Vec<f64>, Vec<f64>)> = Vec::with_capacity(level);
+    let mut out: Vec<SwtLevel> = Vec::with_capacity(level);
     let mut current = x.to_vec();
     for j in 0..level {
         let (mut a, mut d) = (vec![0.0; n], vec![0.0; n]);
@@ -74,7 +77,7 @@ pub fn swt(x: &[f64], wavelet: &Wavelet, level: usize) -> Result<Vec<(Vec<f64>, 
 }
 
 /// Inverse stationary transform (PyWavelets `pywt.iswt`): uses `cA_n` and every `cD_j`.
-pub fn iswt(coeffs: &[(Vec<f64>, Vec<f64>)], wavelet: &Wavelet) -> Result<Vec<f64>, WaveletError> {
+pub fn iswt(coeffs: &[SwtLevel], wavelet: &Wavelet) -> Result<Vec<f64>, WaveletError> {
     let levels = coeffs.len();
     let first = coeffs.first().ok_or(WaveletError::EmptySignal { what: "iswt" })?;
     let n = first.0.len();
