@@ -37,7 +37,15 @@ pub enum CodeCombination {
     L1,
     /// L1/L2 ionosphere-free combination P_IF = (γ P1 − P2)/(γ − 1), γ = (f1/f2)²; no T_GD, no ionosphere model.
     IonoFreeL1L2,
+    /// Per satellite: the ionosphere-free combination where L1 and L2 codes are both observed, else L1 with
+    /// T_GD and Klobuchar. The combination's noise is [`IONO_FREE_NOISE_FACTOR`] times that of one code, and
+    /// the weights say so.
+    Auto,
 }
+
+/// Noise amplification of the ionosphere-free code combination for equal noise on both codes:
+/// √(γ² + 1)/(γ − 1) ≈ 2.98.
+pub const IONO_FREE_NOISE_FACTOR: f64 = 2.978_404_794_564_058;
 
 /// Settings of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -163,11 +171,18 @@ struct Candidate {
     sat_pos_m: Ecef,
     /// L1 ionosphere scale (1 for L1, 0 for ionosphere-free).
     iono_scale: f64,
+    /// Noise of the code used relative to one code.
+    sigma_scale: f64,
 }
 
 impl Candidate {
-    const EMPTY: Candidate =
-        Candidate { sat: SatId::gps(0), corrected_m: 0.0, sat_pos_m: Ecef::new(0.0, 0.0, 0.0), iono_scale: 0.0 };
+    const EMPTY: Candidate = Candidate {
+        sat: SatId::gps(0),
+        corrected_m: 0.0,
+        sat_pos_m: Ecef::new(0.0, 0.0, 0.0),
+        iono_scale: 0.0,
+        sigma_scale: 1.0,
+    };
 }
 
 /// The solver: configuration plus preallocated buffers; reuse one per receiver.
@@ -188,17 +203,18 @@ const IF_L2_ATTRIBUTES: &[u8] = b"WPYLSXC";
 /// The code value of a satellite for the configured combination, m, with the matching clock signal.
 fn code_of(obs: &SatObs, code: CodeCombination) -> Option<(f64, ClockSignal)> {
     let ok = |v: f64| v.is_finite() && v != 0.0;
+    let l1 =
+        || obs.find(b'C', b'1', L1_ATTRIBUTES).map(|(_, v)| v.value).filter(|v| ok(*v)).map(|v| (v, ClockSignal::L1));
+    let iono_free = || {
+        let (_, p1) = obs.find(b'C', b'1', IF_L1_ATTRIBUTES)?;
+        let (_, p2) = obs.find(b'C', b'2', IF_L2_ATTRIBUTES)?;
+        (ok(p1.value) && ok(p2.value))
+            .then(|| ((GAMMA_L1_L2 * p1.value - p2.value) / (GAMMA_L1_L2 - 1.0), ClockSignal::IonoFreeL1L2))
+    };
     match code {
-        CodeCombination::L1 => {
-            let (_, v) = obs.find(b'C', b'1', L1_ATTRIBUTES)?;
-            ok(v.value).then_some((v.value, ClockSignal::L1))
-        }
-        CodeCombination::IonoFreeL1L2 => {
-            let (_, p1) = obs.find(b'C', b'1', IF_L1_ATTRIBUTES)?;
-            let (_, p2) = obs.find(b'C', b'2', IF_L2_ATTRIBUTES)?;
-            (ok(p1.value) && ok(p2.value))
-                .then(|| ((GAMMA_L1_L2 * p1.value - p2.value) / (GAMMA_L1_L2 - 1.0), ClockSignal::IonoFreeL1L2))
-        }
+        CodeCombination::L1 => l1(),
+        CodeCombination::IonoFreeL1L2 => iono_free(),
+        CodeCombination::Auto => iono_free().or_else(l1),
     }
 }
 
@@ -254,6 +270,7 @@ impl SppSolver {
                 corrected_m: p_m + SPEED_OF_LIGHT_M_S * dts,
                 sat_pos_m: em.state.pos_m,
                 iono_scale: if signal == ClockSignal::L1 { 1.0 } else { 0.0 },
+                sigma_scale: if signal == ClockSignal::IonoFreeL1L2 { IONO_FREE_NOISE_FACTOR } else { 1.0 },
             };
             n_cand += 1;
         }
@@ -358,7 +375,8 @@ impl SppSolver {
                     tropo_m = tropo::saastamoinen_delay_m(geo.lat_rad, geo.height_m, el, cfg.relative_humidity);
                 }
                 let s = el.sin();
-                weight = 1.0 / (cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s));
+                let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);
+                weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
             }
             let v = c.corrected_m - (range + x[3] + iono_m + tropo_m);
             let h = Vector4::new(-los.x, -los.y, -los.z, 1.0);
@@ -464,6 +482,25 @@ mod tests {
         let sol = iflc.solve(&epoch, &store, None, Some(&Ecef::new(4.7e6, 1.7e5, 4.2e6))).unwrap();
         assert!((sol.pos_m - rx).norm() < 1e-3, "{:?}", sol.pos_m - rx);
         assert!((sol.clock_bias_s - dtr).abs() < 1e-11);
+
+        // Auto with L2 missing on some satellites mixes the two kinds and still recovers the truth.
+        let mut mixed = epoch.clone();
+        for s in mixed.sats.iter_mut().step_by(2) {
+            s.signals.truncate(1);
+        }
+        let mut auto = SppSolver::new(SppConfig { code: CodeCombination::Auto, ..Default::default() });
+        let sol = auto.solve(&mixed, &store, Some(&klob()), None).unwrap();
+        assert!((sol.pos_m - rx).norm() < 1e-3, "{:?}", sol.pos_m - rx);
+        let w: Vec<f64> =
+            sol.residuals().iter().map(|r| r.weight * (r.elevation_rad.sin().powi(-2) * 0.09 + 0.09)).collect();
+        assert!(w.iter().any(|w| (w - 1.0).abs() < 1e-9), "{w:?}");
+        assert!(w.iter().any(|w| (w * IONO_FREE_NOISE_FACTOR.powi(2) - 1.0).abs() < 1e-9), "{w:?}");
+    }
+
+    #[test]
+    fn iono_free_noise_factor() {
+        let g = GAMMA_L1_L2;
+        assert!((IONO_FREE_NOISE_FACTOR - (g * g + 1.0).sqrt() / (g - 1.0)).abs() < 1e-12);
     }
 
     #[test]

@@ -1,1 +1,35 @@
-//! rtkwave umbrella (under construction).
+//! # rtkwave
+//!
+//! The umbrella crate and the `rtkwave` binary: it ties the layers (`rtkwave-core`, `rtkwave-rinex-io`,
+//! `rtkwave-orbit`, ...) into commands that read files and write results.
+//!
+//! - [`cli`]: the command line (clap): one [`cli::Command`] enum, one variant per subcommand.
+//! - [`spp_cmd`]: `rtkwave spp`, code single-point positioning of one observation file.
+//! - [`summary`]: error statistics against a truth position and the JSON/text summary of a run.
+//! - [`output`]: atomic file writing (temporary file in the same directory, fsync, rename).
+//! - [`solve_cmd`]: `rtkwave solve`, relative positioning (Standard or WAV) from base and rover RINEX.
+//! - [`engine`]: the epoch loop, [`engine::Engine`]: SPP seed → prediction → double differences → float update
+//!   (→ wavelet correction → re-run) → LAMBDA.
+//! - [`multipath`]: the WAV strategy's per-pair wavelet series across reference changes.
+//! - [`config`]: processing options (TOML + flags).
+//! - [`solve_summary`]: the run summary of `solve` (JSON keys are a contract).
+//! - [`pos`]: RTKLIB `.pos` solution format.
+//! - [`diag`]: per-epoch diagnostics (CSV or JSON lines).
+//! - [`truth`]: static or trajectory truth for error statistics.
+//! - [`error`]: [`Error`], wrapping the layers' errors into one line each.
+
+pub mod cli;
+pub mod config;
+pub mod diag;
+pub mod engine;
+pub mod multipath;
+pub mod pos;
+pub mod solve_cmd;
+pub mod solve_summary;
+pub mod truth;
+pub mod error;
+pub mod output;
+pub mod spp_cmd;
+pub mod summary;
+
+pub use error::Error;

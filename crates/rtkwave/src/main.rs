@@ -1,1 +1,31 @@
-fn main() {}
+//! The `rtkwave` binary: parses the command line and dispatches to the subcommand's module. Errors end as one
+//! line on stderr and a non-zero exit code (1 for a failed run; clap uses 2 for usage errors).
+
+use clap::Parser;
+use rtkwave::cli::{Cli, Command};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Spp(args) => rtkwave::spp_cmd::run(args).map(|run| {
+            for w in &run.summary.warnings {
+                eprintln!("rtkwave: warning: {w}");
+            }
+            print!("{}", run.summary);
+        }),
+        Command::Solve(args) => rtkwave::solve_cmd::run(args).map(|summary| {
+            for w in &summary.warnings {
+                eprintln!("rtkwave: warning: {w}");
+            }
+            print!("{summary}");
+        }),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rtkwave: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
