@@ -81,7 +81,9 @@ fn bench_update(c: &mut Criterion) {
 }
 
 /// A deterministic, strongly correlated SPD ambiguity covariance like a short-baseline float solution after a
-/// few epochs: Q = G Gᵀ σ_p² / σ_φ² + diag(1e-4) with G a DD-geometry-like n × 3 matrix scaled to cycles.
+/// few epochs: Q = G Gᵀ σ_p² + diag(1e-3 …) cycles², G the DD geometry in cycles per metre, σ_p = 0.1 m.
+/// The float vector is consistent with Q: â = a + C ξ (C Cᵀ = Q, ξ deterministic standard normals), so the
+/// search effort is the typical one, not that of a model error.
 fn lambda_problem(n: usize) -> (Vec<f64>, Mat<f64>) {
     let los = geometry(n + 1);
     let g = Mat::from_fn(n, 3, |i, k| (los[i + 1][k] - los[0][k]) / L1_M);
@@ -89,7 +91,18 @@ fn lambda_problem(n: usize) -> (Vec<f64>, Mat<f64>) {
     for i in 0..n {
         q[(i, i)] += 1e-3 + 1e-4 * i as f64;
     }
-    let a: Vec<f64> = (0..n).map(|i| (i as f64 * 3.7).sin() * 20.0 + 0.1 * (i as f64).cos()).collect();
+    let c = q.as_ref().llt(rtkwave_kalman::faer::Side::Lower).unwrap().L().to_owned();
+    let mut seed = 0x2545_F491_4F6C_DD1Du64;
+    let mut uniform = move || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let xi: Vec<f64> = (0..n)
+        .map(|_| (-2.0 * uniform().ln()).sqrt() * (2.0 * core::f64::consts::PI * uniform()).cos())
+        .collect();
+    let a: Vec<f64> = (0..n)
+        .map(|i| (i as f64 * 3.7).sin().mul_add(20.0, 0.0).round() + (0..=i).map(|k| c[(i, k)] * xi[k]).sum::<f64>())
+        .collect();
     (a, q)
 }
 

@@ -20,6 +20,9 @@
 //! [`MeasurementModel`] → [`KalmanFilter::update`] → [`KalmanFilter::resolve`] → optionally
 //! [`KalmanFilter::hold`]. All scratch is preallocated: none of these allocates in steady state.
 
+// `!(x > 0.0)` is used deliberately throughout: it is true for NaN, which must be rejected too.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod dense;
 pub mod dynamics;
 pub mod error;

@@ -1,5 +1,6 @@
 //! The filter on a simulated linear problem with known truth, the update algebra against an independent
 //! reference, the DD mapping, snapshots, determinism and bad input.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 
