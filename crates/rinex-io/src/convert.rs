@@ -80,7 +80,7 @@ impl CodeCache {
     }
 }
 
-/// Converts one epoch. Satellites come out sorted by [`SatId`]; a satellite listed twice is merged;
+/// Converts one epoch (`None` when its time tag is outside 1980–2200). Satellites come out sorted by [`SatId`]; a satellite listed twice is merged;
 /// satellites of an unknown system and non-observable types are skipped.
 pub(crate) fn convert_epoch(
     major: u8,
@@ -89,7 +89,8 @@ pub(crate) fn convert_epoch(
     flag: RxFlag,
     obs: &Observations,
     cache: &mut Vec<(Constellation, String, Option<ObsCode>)>,
-) -> ObsEpoch {
+) -> Option<ObsEpoch> {
+    let time = epoch_to_gps(epoch, blank)?;
     let mut cc = CodeCache { entries: std::mem::take(cache), major };
     let mut sats: Vec<SatObs> = Vec::with_capacity(32);
     let mut current: Option<SV> = None;
@@ -118,10 +119,10 @@ pub(crate) fn convert_epoch(
         }
     });
     *cache = cc.entries;
-    ObsEpoch {
-        time: epoch_to_gps(epoch, blank),
+    Some(ObsEpoch {
+        time,
         flag: EpochFlag::from_digit(flag_digit(flag)),
         clock_offset_s: obs.clock.map(|c| c.offset_s),
         sats,
-    }
+    })
 }

@@ -228,7 +228,8 @@ fn parse_gps_record(rec: &[&str], v3: bool) -> Result<GpsEphemeris, (usize, Stri
     if !(1980..=2200).contains(&year) || ![mo, d, h, mi].iter().all(|v| (0..=255).contains(v)) {
         return Err(bad_time());
     }
-    let toc = GpsTime::from_calendar(year as i32, mo as u8, d as u8, h as u8, mi as u8, s).map_err(|_| bad_time())?;
+    let toc = crate::timescale::from_calendar_checked(year as i32, mo as u8, d as u8, h as u8, mi as u8, s)
+        .ok_or_else(bad_time)?;
     let epoch_field = |k: usize| -> Result<f64, (usize, String)> {
         parse_f64(field(l0, f0 + 19 * k, 19)).ok_or_else(|| (0, format!("unreadable clock field {}", k + 1)))
     };

@@ -65,8 +65,8 @@ pub enum ObsWarning {
     },
     /// An epoch the `rinex` crate could not decode, skipped.
     EpochSkipped {
-        /// One-based line where its block starts.
-        line: usize,
+        /// One-based line where its block starts, when known.
+        line: Option<usize>,
         /// What the decoder said.
         detail: String,
     },
@@ -96,7 +96,8 @@ impl fmt::Display for ObsWarning {
             ObsWarning::HeaderFirstObsMismatch { header, first_epoch } => {
                 write!(f, "header TIME OF FIRST OBS {header} differs from the first epoch {first_epoch} (stale header)")
             }
-            ObsWarning::EpochSkipped { line, detail } => write!(f, "line {line}: epoch skipped: {detail}"),
+            ObsWarning::EpochSkipped { line: Some(line), detail } => write!(f, "line {line}: epoch skipped: {detail}"),
+            ObsWarning::EpochSkipped { line: None, detail } => write!(f, "epoch skipped: {detail}"),
             ObsWarning::StrayLine { line, text } => write!(f, "line {line}: line outside any epoch ignored: {text:?}"),
             ObsWarning::Truncated { line, detail } => write!(f, "line {line}: truncated: {detail}"),
         }
@@ -206,7 +207,7 @@ pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result
         if let ParsingDiagnosticKind::ObservationFailure(e) = &d.kind {
             let line = line0 + d.record_line.saturating_sub(1);
             if !event_lines.contains(&line) {
-                warnings.push(ObsWarning::EpochSkipped { line, detail: e.to_string() });
+                warnings.push(ObsWarning::EpochSkipped { line: Some(line), detail: e.to_string() });
             }
         }
     }
@@ -233,7 +234,13 @@ pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result
         if digit >= 2 {
             continue;
         }
-        let e = convert_epoch(header.version.major, blank, key.epoch, key.flag, obs, &mut cache);
+        let Some(e) = convert_epoch(header.version.major, blank, key.epoch, key.flag, obs, &mut cache) else {
+            warnings.push(ObsWarning::EpochSkipped {
+                line: None,
+                detail: format!("time tag {:?} out of range", key.epoch),
+            });
+            continue;
+        };
         if Some(e.time) == drop_time {
             continue;
         }

@@ -33,6 +33,22 @@ impl TimeSystem {
     }
 }
 
+/// `GpsTime::from_calendar` for years a GNSS file can hold (1980–2200): the core conversion overflows
+/// `i64` nanoseconds for years far outside (a corrupt field must give an error, not a panic).
+pub(crate) fn from_calendar_checked(
+    year: i32,
+    month: u8,
+    day: u8,
+    hour: u8,
+    minute: u8,
+    second: f64,
+) -> Option<GpsTime> {
+    if !(1980..=2200).contains(&year) {
+        return None;
+    }
+    GpsTime::from_calendar(year, month, day, hour, minute, second).ok()
+}
+
 /// A calendar time tag written in `system`, as GPS time. `None` when the calendar fields are invalid.
 pub fn calendar_to_gps(
     system: TimeSystem,
@@ -43,7 +59,7 @@ pub fn calendar_to_gps(
     minute: u8,
     second: f64,
 ) -> Option<GpsTime> {
-    let as_written = GpsTime::from_calendar(year, month, day, hour, minute, second).ok()?;
+    let as_written = from_calendar_checked(year, month, day, hour, minute, second)?;
     match system {
         TimeSystem::Gps => Some(as_written),
         TimeSystem::Bdt => Some(as_written.add_s(14.0)),
@@ -53,23 +69,23 @@ pub fn calendar_to_gps(
             let ns = ((second - whole) * 1e9).round() as u32;
             let utc =
                 Epoch::maybe_from_gregorian(year, month, day, hour, minute, whole as u8, ns, TimeScale::UTC).ok()?;
-            Some(epoch_to_gps(utc, TimeSystem::Gps))
+            epoch_to_gps(utc, TimeSystem::Gps)
         }
     }
 }
 
-/// A `rinex`-crate epoch as GPS time. The crate tags epochs with the header's time scale, or TAI when
+/// A `rinex`-crate epoch as GPS time (`None` outside 1980–2200). The crate tags epochs with the header's time scale, or TAI when
 /// the header leaves it blank (it then holds the calendar as written); `blank` says what a blank means.
-pub fn epoch_to_gps(e: Epoch, blank: TimeSystem) -> GpsTime {
+pub fn epoch_to_gps(e: Epoch, blank: TimeSystem) -> Option<GpsTime> {
     let written = |ts: TimeScale| {
         let (y, mo, d, h, mi, s, ns) = e.to_gregorian(ts);
-        GpsTime::from_calendar(y, mo, d, h, mi, s as f64 + ns as f64 * 1e-9).unwrap_or(GpsTime::EPOCH)
+        from_calendar_checked(y, mo, d, h, mi, s as f64 + ns as f64 * 1e-9)
     };
     match e.time_scale {
         TimeScale::GPST | TimeScale::GST | TimeScale::QZSST => written(e.time_scale),
         TimeScale::TAI => match blank {
             TimeSystem::Gps => written(TimeScale::TAI),
-            TimeSystem::Bdt => written(TimeScale::TAI).add_s(14.0),
+            TimeSystem::Bdt => written(TimeScale::TAI).map(|t| t.add_s(14.0)),
             TimeSystem::Utc => {
                 let (y, mo, d, h, mi, s, ns) = e.to_gregorian(TimeScale::TAI);
                 epoch_to_gps(Epoch::from_gregorian_utc(y, mo, d, h, mi, s, ns), TimeSystem::Gps)
@@ -78,7 +94,7 @@ pub fn epoch_to_gps(e: Epoch, blank: TimeSystem) -> GpsTime {
         _ => {
             let g = e.to_time_scale(TimeScale::GPST);
             let (y, mo, d, h, mi, s, ns) = g.to_gregorian(TimeScale::GPST);
-            GpsTime::from_calendar(y, mo, d, h, mi, s as f64 + ns as f64 * 1e-9).unwrap_or(GpsTime::EPOCH)
+            from_calendar_checked(y, mo, d, h, mi, s as f64 + ns as f64 * 1e-9)
         }
     }
 }
@@ -97,8 +113,8 @@ mod tests {
         assert_eq!(b, g);
         assert!(calendar_to_gps(TimeSystem::Gps, 2010, 13, 18, 5, 0, 0.0).is_none());
         let e = Epoch::from_gregorian(2010, 3, 18, 5, 0, 0, 0, TimeScale::GPST);
-        assert_eq!(epoch_to_gps(e, TimeSystem::Gps), g);
+        assert_eq!(epoch_to_gps(e, TimeSystem::Gps), Some(g));
         let e = Epoch::from_gregorian(2010, 3, 18, 5, 0, 0, 0, TimeScale::TAI);
-        assert_eq!(epoch_to_gps(e, TimeSystem::Gps), g);
+        assert_eq!(epoch_to_gps(e, TimeSystem::Gps), Some(g));
     }
 }
