@@ -49,7 +49,9 @@ fn noiseless_double_differences_are_the_integers() {
             assert_eq!(dd_n.fract(), 0.0);
             worst_phase = worst_phase.max((dd_phase - dd_model - dd_n).abs());
             let dd_code = sd(sat, C1C) - sd(reference, C1C);
-            worst_code = worst_code.max((dd_code - (sd_model(sat) - sd_model(reference))).abs());
+            let code_err = dd_code - (sd_model(sat) - sd_model(reference));
+            assert!(code_err.is_finite());
+            worst_code = worst_code.max(code_err.abs());
             n_dd += 1;
         }
     }
