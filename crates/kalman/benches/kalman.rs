@@ -97,9 +97,8 @@ fn lambda_problem(n: usize) -> (Vec<f64>, Mat<f64>) {
         seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
         ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     };
-    let xi: Vec<f64> = (0..n)
-        .map(|_| (-2.0 * uniform().ln()).sqrt() * (2.0 * core::f64::consts::PI * uniform()).cos())
-        .collect();
+    let xi: Vec<f64> =
+        (0..n).map(|_| (-2.0 * uniform().ln()).sqrt() * (2.0 * core::f64::consts::PI * uniform()).cos()).collect();
     let a: Vec<f64> = (0..n)
         .map(|i| (i as f64 * 3.7).sin().mul_add(20.0, 0.0).round() + (0..=i).map(|k| c[(i, k)] * xi[k]).sum::<f64>())
         .collect();

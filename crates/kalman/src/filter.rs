@@ -241,7 +241,7 @@ pub struct KalmanFilter {
     pub(crate) hold_out: UpdateOutput,
     pub(crate) hold_meas: MeasurementModel,
     /// χ²_{m,α}/m for m = 0..=max_measurements (index m).
-    lom_crit: Vec<f64>,
+    pub(crate) lom_crit: Vec<f64>,
     pub(crate) resolve: ResolveWorkspace,
 }
 
@@ -306,7 +306,7 @@ impl KalmanFilter {
         Ok(st)
     }
 
-    fn check_state(&self, state: &FilterState) -> Result<()> {
+    pub(crate) fn check_state(&self, state: &FilterState) -> Result<()> {
         let nd = self.config.dynamics.dim();
         if state.n_dyn != nd {
             return Err(KalmanError::DimensionMismatch {
@@ -449,6 +449,11 @@ impl KalmanFilter {
     /// The output of the last successful [`Self::update`].
     pub fn last_update(&self) -> &UpdateOutput {
         &self.out
+    }
+
+    /// The output of the last [`Self::hold`] update (its innovations are ǎ − D x̂, its LOM tests the hold).
+    pub fn last_hold(&self) -> &UpdateOutput {
+        &self.hold_out
     }
 
     /// The output of the last resolve (see [`crate::resolve`]).

@@ -19,6 +19,42 @@
 //! Typical epoch: [`KalmanFilter::predict`] → add/reset/remove ambiguities on the [`FilterState`] → fill a
 //! [`MeasurementModel`] → [`KalmanFilter::update`] → [`KalmanFilter::resolve`] → optionally
 //! [`KalmanFilter::hold`]. All scratch is preallocated: none of these allocates in steady state.
+//!
+//! ```
+//! use rtkwave_kalman::*;
+//!
+//! const L1_M: f64 = 0.190_293_672_798_364_9;
+//! let mut cfg = FilterConfig::new(Dynamics::Kinematic { position_variance_m2: 900.0 });
+//! cfg.max_ambiguities = 4;
+//! cfg.max_measurements = 8;
+//! let mut kf = KalmanFilter::new(cfg)?;
+//! let mut st = kf.initial_state([0.0; 3], 100.0)?;
+//! let mut model = kf.measurement_model();
+//! // One epoch: re-seed the position, add the SD ambiguities (cycles) of the reference r and satellite s.
+//! kf.predict(&mut st, &Prediction { position_seed_m: Some([0.0; 3]), ..Prediction::new(1.0) })?;
+//! let (r, s) = (AmbiguityKey(10), AmbiguityKey(11));
+//! st.add_ambiguity(r, 0.0, 900.0)?;
+//! st.add_ambiguity(s, 0.0, 900.0)?;
+//! let (u_r, u_s) = ([0.0, 0.0, 1.0], [0.6, 0.0, 0.8]);
+//! model.begin(st.dim())?;
+//! // Code DD and phase DD (observed − computed, metres); phase row: +λ on N_s, −λ on N_r.
+//! let cols = DdAmbiguityColumns {
+//!     satellite_index: st.ambiguity_index(s).unwrap(),
+//!     reference_index: st.ambiguity_index(r).unwrap(),
+//!     wavelength_m: L1_M,
+//! };
+//! model.push_double_difference(0.42, u_s, u_r, None)?;
+//! model.push_double_difference(0.40, u_s, u_r, Some(cols))?;
+//! model.set_r(0, 0, 2.0 * 0.18)?; // D Q_SD Dᵀ with σ²_SD = 0.18 m² (code) …
+//! model.set_r(1, 1, 2.0 * 1.8e-5)?; // … and 1.8e-5 m² (phase)
+//! let out = kf.update(&mut st, &model)?;
+//! assert_eq!(out.len(), 2);
+//! assert!(out.lom >= 0.0 && out.lom_critical > 0.0);
+//! // One DD ambiguity is too few to resolve with the default `min_ambiguities = 2`.
+//! let fix = kf.resolve(&st, &[DdAmbiguity { satellite: s, reference: r, priority: 0.8 }])?;
+//! assert_eq!(fix.status, FixStatus::TooFewAmbiguities);
+//! # Ok::<(), KalmanError>(())
+//! ```
 
 // `!(x > 0.0)` is used deliberately throughout: it is true for NaN, which must be rejected too.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

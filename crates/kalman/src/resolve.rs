@@ -242,6 +242,7 @@ impl KalmanFilter {
     /// Resolves the DD ambiguities `ambiguities` (see module docs) on the float `state`; the result (fixed
     /// solution, ratio, success rate) is returned and kept for [`Self::hold`]. The state is not modified.
     pub fn resolve(&mut self, state: &FilterState, ambiguities: &[DdAmbiguity]) -> Result<&FixOutput> {
+        self.check_state(state)?;
         let cfg = &self.config.ambiguity;
         let rw = &mut self.resolve;
         let q_max = rw.lambda.capacity();
@@ -356,6 +357,7 @@ impl KalmanFilter {
     /// N_sat − N_ref = ǎ with variance [`AmbiguityConfig::hold_variance_cycles2`], through an ordinary
     /// (Joseph-form) update. Pairs whose keys left the state since the resolve are skipped.
     pub fn hold(&mut self, state: &mut FilterState) -> Result<()> {
+        self.check_state(state)?;
         if self.resolve.out.status != FixStatus::Fixed {
             return Err(KalmanError::NoFixToHold);
         }
@@ -371,11 +373,10 @@ impl KalmanFilter {
             meas.set_h(i, r, -1.0)?;
             meas.set_r(i, i, var)?;
         }
-        let lom = self.hold_out.lom_critical;
         update_impl(
             &mut self.ws,
             &mut self.hold_out,
-            &[lom],
+            &self.lom_crit,
             self.config.lom_significance,
             state,
             meas.innovation(),

@@ -4,19 +4,32 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{Scenario, L1_M, L2_M};
 use rtkwave_kalman::{Dynamics, FilterConfig, KalmanFilter, Prediction};
 
 struct Counting;
 
-static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    // Count only on the thread that runs the filter: the test harness's own threads allocate at will.
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn counting() -> bool {
+    COUNTING.try_with(Cell::get).unwrap_or(false)
+}
+
+fn set_counting(on: bool) {
+    COUNTING.with(|c| c.set(on));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.alloc(layout) }
@@ -25,7 +38,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if counting() {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.realloc(ptr, layout, new_size) }
@@ -58,12 +71,12 @@ fn steady_state_epochs_do_not_allocate() {
             // The scenario's own bookkeeping (line-of-sight vectors, noise draws) allocates; count only the
             // filter calls.
             let pred = Prediction { dt_s: 1.0, enu_to_ecef: rot, position_seed_m: Some(sc.truth_m) };
-            COUNTING.store(count, Ordering::SeqCst);
+            set_counting(count);
             snapshot.clone_from(&st);
             kf.predict(&mut st, &pred).unwrap();
-            COUNTING.store(false, Ordering::SeqCst);
+            set_counting(false);
             sc.fill(k, &st, &mut meas);
-            COUNTING.store(count, Ordering::SeqCst);
+            set_counting(count);
             let lom = kf.update(&mut st, &meas).unwrap().lom;
             assert!(lom.is_finite());
             // Re-run from the snapshot (the wavelet strategy's path), then resolve and hold.
@@ -74,7 +87,7 @@ fn steady_state_epochs_do_not_allocate() {
                 *fixed += 1;
                 kf.hold(&mut st).unwrap();
             }
-            COUNTING.store(false, Ordering::SeqCst);
+            set_counting(false);
         };
         for k in 0..3 {
             epoch(k, false, &mut fixed);
