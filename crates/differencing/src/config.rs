@@ -131,7 +131,8 @@ pub struct SlipConfig {
 }
 
 impl Default for SlipConfig {
-    /// GF 0.05 m, phase−code 5 m, Doppler 0.5 cycle... see the field docs; max gap 10 s; LLI on.
+    /// GF 0.05 m (RTKLIB), phase−code 5 m (≈ 10 σ of a 0.3 m code difference), Doppler 0.5 cycle (half the
+    /// smallest slip; the trapezoid error of a 1 s interval is ≪ 0.01 cycle), max gap 10 s, LLI on.
     fn default() -> Self {
         SlipConfig {
             geometry_free_m: 0.05,

@@ -145,7 +145,7 @@ pub enum ReferenceChangeReason {
     Low,
 }
 
-/// A reference change at this epoch. Series kept under `old` are re-expressed with [`crate::rereference`]:
+/// A reference change at this epoch. Series kept under `old` are re-expressed with [`crate::rereference()`]:
 /// `DD(new, s) = DD(old, s) − DD(old, new)`, `DD(new, old) = −DD(old, new)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ReferenceChange {

@@ -64,7 +64,7 @@ impl fmt::Display for DdKind {
 /// `SD(s) = obs_rover(s) − obs_base(s)`.
 ///
 /// The key does not change while the reference satellite of `freq` stays the same; when the reference changes,
-/// [`PairId::rereferenced`] and [`crate::rereference`] give the new key and re-express a series so that it stays
+/// [`PairId::rereferenced`] and [`crate::rereference()`] give the new key and re-express a series so that it stays
 /// continuous (`DD(r2, s) = DD(r1, s) − DD(r1, r2)`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct PairId {

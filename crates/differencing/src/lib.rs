@@ -14,7 +14,7 @@
 //! - [`geometry`]: per-receiver timing (emission time, Sagnac), range, line of sight, elevation, clock.
 //! - [`matching`]: [`match_epochs`], nearest-time pairing of base and rover tags.
 //! - [`slip`]: [`SlipDetector`] and [`SlipFlags`]: LLI, geometry-free, phase-minus-code, Doppler.
-//! - [`reference`]: [`choose_reference`], the highest satellite, changed only when needed.
+//! - [`reference`](mod@reference): [`choose_reference`], the highest satellite, changed only when needed.
 //! - [`rereference`](mod@rereference): [`rereference()`], DD series re-expressed under a new reference.
 //! - [`epoch`]: the output, [`DdEpoch`] with [`DdObs`], [`DdGroup`], [`SdObs`], [`SatStatus`].
 //! - [`differencer`]: [`Differencer`], the reusable builder (no allocation per epoch in steady state).

@@ -65,7 +65,7 @@ impl Stats {
 /// fixed satellite would change with the reference, so residuals are taken per (pair, continuous segment): the
 /// segment's integer is the rounded mean of its o−c in cycles; a segment ends at a slip or a reference change.
 fn run(
-    dir: &PathBuf,
+    dir: &std::path::Path,
     base_file: &str,
     rover_file: &str,
     nav_file: &str,

@@ -74,20 +74,35 @@ fn omc_at_truth_is_integer_ambiguity() {
     eprintln!("worst |o−c − λN| = {worst:e} m");
 }
 
-/// Without the per-receiver timing (both geometries at one common time) a 4 ms clock mismatch costs metres:
-/// check that the differencer's o−c does not depend on the tag mismatch by comparing with a run where the
-/// rover clock equals the base clock.
+/// The receiver clock mismatch does not bias the DDs: with the base clock at +1.2 ms and the rover clock at
+/// 0, ±4 ms and +0.9 ms from it (geometry at a common time would cost range-rate × 4 ms ≈ 3 m), the code DD o−c
+/// at the truth stays at the time-quantisation level and the phase DD o−c at λN.
 #[test]
 fn clock_mismatch_does_not_bias() {
     let sc = Scenario::nine();
-    let mut d1 = Differencer::new(DdConfig::default()).unwrap();
-    let mut out = DdEpoch::default();
-    let (b, r) = epoch_pair(&sc, 3, false, usize::MAX);
-    form(&mut d1, &sc, &b, &r, &mut out).unwrap();
-    // Computed DD at the truth equals the observed DD minus λN: differences between geometry at the base tag
-    // and at the rover's own time would be range-rate × 4 ms ≈ metres; here they are below 2 µm.
-    for o in out.obs.iter().filter(|o| o.kind == DdKind::Code) {
-        assert!(o.omc_m().abs() < TIME_QUANTISATION_M, "{}: {}", o.pair, o.omc_m());
+    let tag = sc.t_ref.add_s(3.0);
+    let base_clock = 1.2e-3;
+    let b = sc.observe(&RxEpoch { pos: base_pos(), tag, clock_s: base_clock, clock_drift: 0.0 }, false, amb_base);
+    for mismatch_s in [0.0, 4e-3, -4e-3, 0.9e-3] {
+        let rx = RxEpoch { pos: rover_pos(), tag, clock_s: base_clock + mismatch_s, clock_drift: 0.0 };
+        let r = sc.observe(&rx, false, amb_rover);
+        let mut d = Differencer::new(DdConfig::default()).unwrap();
+        let mut out = DdEpoch::default();
+        form(&mut d, &sc, &b, &r, &mut out).unwrap();
+        assert_eq!(out.len(), 16);
+        for o in &out.obs {
+            let expect = match o.kind {
+                DdKind::Phase => o.wavelength_m * truth_dd_cycles(o.pair.sat, o.pair.reference, o.pair.freq),
+                DdKind::Code => 0.0,
+            };
+            assert!(
+                (o.omc_m() - expect).abs() < TIME_QUANTISATION_M,
+                "mismatch {mismatch_s} s, {}: {}",
+                o.pair,
+                o.omc_m()
+            );
+        }
+        assert!((out.rover_clock_s - out.base_clock_s - mismatch_s).abs() < 1e-9);
     }
 }
 
@@ -338,4 +353,24 @@ fn mask_rising_setting_and_errors() {
     form(&mut d, &sc, &b, &r, &mut out).unwrap();
     assert!(out.obs.iter().all(|o| o.wavelength_m == GPS_L1_WAVELENGTH_M));
     let _ = GPS_L2_WAVELENGTH_M;
+}
+
+/// Optional C/N0 weighting adds c²·10^((C/N0_ref − C/N0)/10) per receiver (the synthetic S1C is 45 dB-Hz).
+#[test]
+fn snr_weighting_adds_its_term() {
+    let sc = Scenario::nine();
+    let (b, r) = epoch_pair(&sc, 0, false, usize::MAX);
+    let mut plain = DdEpoch::default();
+    form(&mut Differencer::new(DdConfig::default()).unwrap(), &sc, &b, &r, &mut plain).unwrap();
+    let snr = SnrWeighting { cn0_ref_dbhz: 35.0, phase_c_m: 0.004, code_c_m: 0.4 };
+    let mut cfg = DdConfig::default();
+    cfg.weighting.snr = Some(snr);
+    let mut weighted = DdEpoch::default();
+    form(&mut Differencer::new(cfg).unwrap(), &sc, &b, &r, &mut weighted).unwrap();
+    let factor = 10f64.powf((35.0 - 45.0) / 10.0); // 0.1
+    for (p, w) in plain.sds.iter().zip(&weighted.sds) {
+        let c = if p.kind == DdKind::Phase { snr.phase_c_m } else { snr.code_c_m };
+        let added = w.variance_m2 - p.variance_m2;
+        assert!((added - 2.0 * c * c * factor).abs() < 1e-15, "{:?}: added {added}", p.kind);
+    }
 }
