@@ -22,6 +22,16 @@ pub enum Error {
         /// Records whose parameters cannot describe an orbit.
         invalid: usize,
     },
+    /// Not one epoch of the observation file could be solved.
+    #[error("{path}: none of the {epochs} epochs could be solved; first reason: {first_reason}")]
+    NoSolution {
+        /// Observation file.
+        path: PathBuf,
+        /// Epochs read.
+        epochs: usize,
+        /// Why the first epoch failed.
+        first_reason: String,
+    },
     /// Writing an output file failed.
     #[error("{path}: cannot write output: {source}")]
     Write {

@@ -22,14 +22,14 @@ pub mod cli;
 pub mod config;
 pub mod diag;
 pub mod engine;
+pub mod error;
 pub mod multipath;
+pub mod output;
 pub mod pos;
 pub mod solve_cmd;
 pub mod solve_summary;
-pub mod truth;
-pub mod error;
-pub mod output;
 pub mod spp_cmd;
 pub mod summary;
+pub mod truth;
 
 pub use error::Error;

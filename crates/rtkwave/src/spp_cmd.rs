@@ -18,8 +18,8 @@ use rtkwave_orbit::spp::enu_error_m;
 use rtkwave_orbit::{CodeCombination, EphemerisStore, OrbitError, SppConfig, SppSolver};
 use std::fmt::Write as _;
 
-/// How many skipped-epoch messages are kept verbatim (the rest are only counted).
-const MAX_SKIP_MESSAGES: usize = 3;
+/// How many skipped-epoch messages of each kind are kept verbatim (the rest are only counted).
+const MAX_SKIP_MESSAGES: usize = 1;
 
 /// One epoch's position.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,7 +64,8 @@ pub fn config(args: &SppArgs) -> SppConfig {
     }
 }
 
-/// Runs `rtkwave spp` (module docs). Errors only for unreadable inputs or unwritable outputs.
+/// Runs `rtkwave spp` (module docs). Errors for unreadable inputs, unwritable outputs, or when not a single
+/// epoch could be solved ([`Error::NoSolution`]).
 pub fn run(args: &SppArgs) -> Result<SppRun, Error> {
     let obs = rtkwave_rinex_io::read_obs(&args.obs)?;
     let nav = rtkwave_rinex_io::read_nav(&args.nav)?;
@@ -151,6 +152,10 @@ pub fn run(args: &SppArgs) -> Result<SppRun, Error> {
     }
 
     let n = solutions.len();
+    if n == 0 && !obs.epochs.is_empty() {
+        let first_reason = msgs_no_eph.first().or(msgs_other.first()).cloned().unwrap_or_default();
+        return Err(Error::NoSolution { path: args.obs.clone(), epochs: obs.epochs.len(), first_reason });
+    }
     let mean = |v: f64| (n > 0).then(|| v / n as f64);
     let mut summary = SppSummary {
         obs: args.obs.display().to_string(),
