@@ -1,0 +1,572 @@
+//! The epoch loop: one [`Engine`] value owns everything that changes from epoch to epoch (filter state,
+//! ambiguity lock bookkeeping, the differencer's references and slip detectors, the wavelet windows), and
+//! [`Engine::process`] maps (state, base epoch, rover epoch) → (state, [`EpochSolution`]).
+//!
+//! Per epoch (de Souza, Monico & Pagamisse 2009, §2–3; RTKLIB `relpos` for the bookkeeping):
+//! 1. rover single point position (code, `rtkwave-orbit`): the kinematic seed and the rover clock;
+//! 2. Kalman prediction (`rtkwave-kalman`): static, kinematic (position re-seeded at the SPP) or constant
+//!    velocity;
+//! 3. double differences at the predicted rover position (`rtkwave-differencing`): paper eqs. 2.4–2.5, with
+//!    the correlated covariance R = D Q_SD Dᵀ and slip flags;
+//! 4. ambiguity bookkeeping: one single-difference ambiguity per satellite and frequency, added on a new
+//!    channel, re-initialised on a slip from (Φ_SD − P_SD/λ), removed when the satellite is lost;
+//! 5. float update (EKF, Joseph form), a-posteriori DD residuals per pair and the LOM statistic;
+//! 6. WAV only: the residuals per pair go through the wavelet estimator; the estimated multipath is
+//!    subtracted from the DD observables and the update of step 5 is re-run from the snapshot taken before it
+//!    (the paper's §3 step 4);
+//! 7. LAMBDA on the DD ambiguities of satellites locked long enough and above the fix mask, ratio test; the
+//!    fixed solution by the conditional update, optionally held (fix-and-hold).
+//!
+//! Epochs where something is missing (no SPP, no common satellites, too few for a solution) give no solution
+//! and are counted by reason in [`EpochOutcome`]; the run goes on.
+
+use crate::config::{Config, Freq, Mode, MultipathMethod};
+use crate::multipath::{MultipathCorrector, SeriesKey};
+use rtkwave_core::{coords::ecef_to_enu_rotation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId};
+use rtkwave_differencing::{
+    DdConfig, DdEpoch, DdKind, Differencer, DifferencingError, FreqId, NoiseModel, PairId, ReceiverInput, SignalSpec,
+};
+use rtkwave_kalman::{
+    AmbiguityKey, DdAmbiguity, Dynamics, FilterConfig, FilterState, FixStatus, KalmanFilter, MeasurementModel,
+    PartialFixing, Prediction,
+};
+use rtkwave_orbit::{EphemerisStore, SppConfig, SppSolver};
+
+/// Initial standard deviation of a new single-difference ambiguity, cycles (RTKLIB `std[0]` = 30).
+const AMBIGUITY_INIT_STD_CYCLES: f64 = 30.0;
+/// Kinematic re-seed variance of the position, m² (RTKLIB `VAR_POS` = 30²).
+const KINEMATIC_POSITION_VAR_M2: f64 = 30.0 * 30.0;
+/// Largest state: 9 dynamic states + ambiguities for 32 satellites × 3 frequencies.
+const MAX_AMBIGUITIES: usize = 96;
+/// Largest update: code and phase DDs of 32 satellites × 3 frequencies.
+const MAX_MEASUREMENTS: usize = 192;
+/// A phase innovation larger than this (after the first fix of an ambiguity) is rejected as an outlier, m.
+const MAX_PHASE_INNOVATION_M: f64 = 5.0;
+/// A code innovation larger than this is rejected as an outlier, m (RTKLIB `maxinno` is 30 m).
+const MAX_CODE_INNOVATION_M: f64 = 30.0;
+
+/// Errors that stop a run (per-epoch problems are counted, not raised).
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The filter could not be configured.
+    #[error("filter configuration: {0}")]
+    Filter(#[from] rtkwave_kalman::KalmanError),
+    /// The differencer could not be configured.
+    #[error("double-difference configuration: {0}")]
+    Differencing(#[from] DifferencingError),
+    /// The wavelet options are invalid.
+    #[error("wavelet configuration: {0}")]
+    Wavelet(String),
+}
+
+/// Why an epoch has no solution (or which kind it has).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpochOutcome {
+    /// Integer ambiguities fixed.
+    Fixed,
+    /// Float solution.
+    Float,
+    /// The rover single point position failed (fewer than 4 satellites with ephemeris, singular geometry).
+    NoSpp,
+    /// The double differences could not be formed (no common satellites, fewer than 4, epochs too far apart).
+    NoDoubleDifferences,
+    /// The filter update failed numerically (the state was kept; the epoch is skipped).
+    FilterFailure,
+}
+
+/// The DD residual of one pair at one epoch, with the multipath estimate when the WAV strategy ran.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairResidual {
+    /// Stable pair identity (reference, satellite, frequency).
+    pub pair: PairId,
+    /// Code or phase.
+    pub kind: DdKind,
+    /// A-posteriori float residual of the first update (Standard), m.
+    pub residual_m: f64,
+    /// Multipath estimate subtracted from the observable (0 without WAV), m.
+    pub multipath_m: f64,
+    /// A-posteriori float residual after the corrected re-run (equals `residual_m` without WAV), m.
+    pub corrected_residual_m: f64,
+}
+
+/// The result of one epoch.
+#[derive(Debug, Clone)]
+pub struct EpochSolution {
+    /// Epoch: the rover's time tag, GPST.
+    pub time: GpsTime,
+    /// What happened.
+    pub outcome: EpochOutcome,
+    /// Rover position (fixed when fixed, float otherwise), ECEF m; meaningless without a solution.
+    pub pos_m: Ecef,
+    /// Float rover position, ECEF m.
+    pub float_pos_m: Ecef,
+    /// Position covariance, ECEF m².
+    pub cov_ecef_m2: [[f64; 3]; 3],
+    /// Satellites used (distinct, references included).
+    pub nsat: usize,
+    /// Ratio test value of the last LAMBDA search (0 if none).
+    pub ratio: f64,
+    /// Bootstrapped success rate of the last LAMBDA search (0 if none).
+    pub success_rate: f64,
+    /// DD ambiguities passed to LAMBDA.
+    pub n_ambiguities: usize,
+    /// LOM statistic T = vᵀ Q⁻¹ v / q of the (final) float update.
+    pub lom: f64,
+    /// Its critical value χ²_{q,α}/q.
+    pub lom_critical: f64,
+    /// Why the fix was or was not accepted.
+    pub fix_reason: &'static str,
+    /// Reference satellite per frequency.
+    pub references: Vec<(FreqId, SatId)>,
+    /// Residuals per pair.
+    pub residuals: Vec<PairResidual>,
+    /// Measurements rejected as outliers.
+    pub rejected: usize,
+}
+
+impl EpochSolution {
+    fn empty(time: GpsTime, outcome: EpochOutcome) -> Self {
+        EpochSolution {
+            time,
+            outcome,
+            pos_m: Ecef::zeros(),
+            float_pos_m: Ecef::zeros(),
+            cov_ecef_m2: [[0.0; 3]; 3],
+            nsat: 0,
+            ratio: 0.0,
+            success_rate: 0.0,
+            n_ambiguities: 0,
+            lom: f64::NAN,
+            lom_critical: f64::NAN,
+            fix_reason: "",
+            references: Vec::new(),
+            residuals: Vec::with_capacity(64),
+            rejected: 0,
+        }
+    }
+
+    /// Whether the epoch has a position (fixed or float).
+    pub fn has_solution(&self) -> bool {
+        matches!(self.outcome, EpochOutcome::Fixed | EpochOutcome::Float)
+    }
+}
+
+/// Continuous-lock bookkeeping of one single-difference ambiguity.
+#[derive(Debug, Clone, Copy)]
+struct Lock {
+    key: AmbiguityKey,
+    epochs: u32,
+}
+
+/// The engine: configuration, orbits, and all epoch-to-epoch state.
+#[derive(Debug)]
+pub struct Engine {
+    cfg: Config,
+    store: EphemerisStore,
+    klobuchar: Option<KlobucharParams>,
+    base_pos_m: Ecef,
+    spp: SppSolver,
+    last_spp_m: Option<Ecef>,
+    differencer: Differencer,
+    dd: DdEpoch,
+    filter: KalmanFilter,
+    state: Option<FilterState>,
+    snapshot: Option<FilterState>,
+    model: MeasurementModel,
+    locks: Vec<Lock>,
+    amb: Vec<DdAmbiguity>,
+    used_rows: Vec<usize>,
+    last_time: Option<GpsTime>,
+    multipath: Option<MultipathCorrector>,
+    corrections_m: Vec<f64>,
+    solution: EpochSolution,
+}
+
+/// The ambiguity key of a satellite's single difference on a frequency.
+pub fn ambiguity_key(sat: SatId, freq: FreqId) -> AmbiguityKey {
+    AmbiguityKey(((sat.constellation as u32) << 16) | ((freq.band as u32) << 8) | sat.prn as u32)
+}
+
+impl Engine {
+    /// A new engine for one base/rover pair.
+    pub fn new(
+        cfg: Config,
+        store: EphemerisStore,
+        klobuchar: Option<KlobucharParams>,
+        base_pos_m: Ecef,
+    ) -> Result<Engine, EngineError> {
+        let mut dd_cfg = match cfg.freq {
+            Freq::L1 => DdConfig { signals: vec![SignalSpec::gps_l1()], ..DdConfig::default() },
+            Freq::L1l2 => DdConfig::gps_l1_l2(),
+        };
+        dd_cfg.elevation_mask_rad = cfg.elev_mask_deg.to_radians();
+        dd_cfg.weighting.phase = NoiseModel { a_m: cfg.noise.phase_a_m, b_m: cfg.noise.phase_b_m };
+        dd_cfg.weighting.code = NoiseModel { a_m: cfg.noise.code_a_m, b_m: cfg.noise.code_b_m };
+        let differencer = Differencer::new(dd_cfg)?;
+        let dynamics = match cfg.mode {
+            Mode::Static => Dynamics::Static,
+            Mode::Kinematic => Dynamics::Kinematic { position_variance_m2: KINEMATIC_POSITION_VAR_M2 },
+            Mode::ConstantVelocity => {
+                let (h, v) = (cfg.noise.accel_h_m_s2.powi(2), cfg.noise.accel_v_m_s2.powi(2));
+                Dynamics::ConstantVelocity { acceleration_psd_enu_m2_s3: [h, h, v] }
+            }
+        };
+        let mut fcfg = FilterConfig::new(dynamics);
+        fcfg.max_ambiguities = MAX_AMBIGUITIES;
+        fcfg.max_measurements = MAX_MEASUREMENTS;
+        fcfg.lom_significance = cfg.lom_alpha;
+        fcfg.ambiguity_process_noise_cycles2_per_s = cfg.noise.ambiguity_process_cycles.powi(2);
+        fcfg.ambiguity.ratio_threshold = cfg.ambiguity.ratio_threshold;
+        fcfg.ambiguity.partial = PartialFixing::DropLowestPriority;
+        let filter = KalmanFilter::new(fcfg)?;
+        let model = filter.measurement_model();
+        let multipath = match cfg.multipath.method {
+            MultipathMethod::None => None,
+            MultipathMethod::Wavelet => {
+                Some(MultipathCorrector::new(&cfg.multipath).map_err(|e| EngineError::Wavelet(e.to_string()))?)
+            }
+        };
+        let spp = SppSolver::new(SppConfig { elevation_mask_rad: 10f64.to_radians(), ..SppConfig::default() });
+        Ok(Engine {
+            cfg,
+            store,
+            klobuchar,
+            base_pos_m,
+            spp,
+            last_spp_m: None,
+            differencer,
+            dd: DdEpoch::with_capacity(MAX_MEASUREMENTS),
+            filter,
+            state: None,
+            snapshot: None,
+            model,
+            locks: Vec::with_capacity(MAX_AMBIGUITIES),
+            amb: Vec::with_capacity(MAX_AMBIGUITIES),
+            used_rows: Vec::with_capacity(MAX_MEASUREMENTS),
+            last_time: None,
+            multipath,
+            corrections_m: Vec::with_capacity(MAX_MEASUREMENTS),
+            solution: EpochSolution::empty(GpsTime::EPOCH, EpochOutcome::NoSpp),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// The filter state (None before the first solution).
+    pub fn filter_state(&self) -> Option<&FilterState> {
+        self.state.as_ref()
+    }
+
+    /// The solution of the last processed epoch.
+    pub fn solution(&self) -> &EpochSolution {
+        &self.solution
+    }
+
+    /// The double differences of the last epoch.
+    pub fn last_double_differences(&self) -> &DdEpoch {
+        &self.dd
+    }
+
+    /// Processes one matched base/rover epoch pair. The returned solution is valid until the next call.
+    pub fn process(&mut self, base: &ObsEpoch, rover: &ObsEpoch) -> &EpochSolution {
+        let t = rover.time;
+        self.solution.time = t;
+        self.solution.residuals.clear();
+        self.solution.references.clear();
+        self.solution.rejected = 0;
+        self.solution.ratio = 0.0;
+        self.solution.success_rate = 0.0;
+        self.solution.n_ambiguities = 0;
+        self.solution.lom = f64::NAN;
+        self.solution.lom_critical = f64::NAN;
+        self.solution.fix_reason = "";
+        self.solution.nsat = 0;
+        let outcome = self.process_inner(base, rover);
+        self.solution.outcome = outcome;
+        if matches!(outcome, EpochOutcome::Fixed | EpochOutcome::Float) {
+            self.last_time = Some(t);
+        }
+        &self.solution
+    }
+
+    fn process_inner(&mut self, base: &ObsEpoch, rover: &ObsEpoch) -> EpochOutcome {
+        // 1. Rover single point position.
+        let spp = match self.spp.solve(rover, &self.store, self.klobuchar.as_ref(), self.last_spp_m.as_ref()) {
+            Ok(s) => s,
+            Err(_) => {
+                self.solution.fix_reason = "no single point position";
+                return EpochOutcome::NoSpp;
+            }
+        };
+        self.last_spp_m = Some(spp.pos_m);
+
+        // 2. Prediction.
+        let mut state = match self.state.take() {
+            Some(s) => s,
+            None => match self.filter.initial_state(spp.pos_m.into(), KINEMATIC_POSITION_VAR_M2) {
+                Ok(s) => s,
+                Err(_) => return EpochOutcome::FilterFailure,
+            },
+        };
+        let dt_s = self.last_time.map(|t0| rover.time.diff_s(t0)).unwrap_or(0.0).max(0.0);
+        let geo = Geodetic::from_ecef(&spp.pos_m);
+        let rot = ecef_to_enu_rotation(&geo).transpose();
+        let enu_to_ecef = [
+            [rot[(0, 0)], rot[(0, 1)], rot[(0, 2)]],
+            [rot[(1, 0)], rot[(1, 1)], rot[(1, 2)]],
+            [rot[(2, 0)], rot[(2, 1)], rot[(2, 2)]],
+        ];
+        let seed = match self.cfg.mode {
+            Mode::Kinematic => Some(spp.pos_m.into()),
+            _ => None,
+        };
+        if self.filter.predict(&mut state, &Prediction { dt_s, enu_to_ecef, position_seed_m: seed }).is_err() {
+            self.state = Some(state);
+            return EpochOutcome::FilterFailure;
+        }
+        let predicted = Ecef::from(state.position_m());
+
+        // 3. Double differences at the predicted position.
+        let base_in = ReceiverInput::new(base, self.base_pos_m);
+        let rover_in = ReceiverInput { epoch: rover, position_m: predicted, clock_bias_s: Some(spp.clock_bias_s) };
+        if self.differencer.form(&base_in, &rover_in, &self.store, &mut self.dd).is_err() || self.dd.is_empty() {
+            self.state = Some(state);
+            self.solution.fix_reason = "no double differences";
+            return EpochOutcome::NoDoubleDifferences;
+        }
+        let sats = &self.dd.sats;
+        let n_sats = (0..sats.len()).filter(|&i| !sats[..i].iter().any(|x| x.sat == sats[i].sat)).count();
+        self.solution.nsat = n_sats;
+        for g in &self.dd.groups {
+            if g.kind == DdKind::Phase {
+                self.solution.references.push((g.freq, g.reference));
+            }
+        }
+
+        // 4. Ambiguity bookkeeping.
+        if self.update_ambiguities(&mut state).is_err() {
+            self.state = Some(state);
+            return EpochOutcome::FilterFailure;
+        }
+
+        // 5. Float update (with the snapshot WAV needs).
+        self.corrections_m.clear();
+        self.corrections_m.resize(self.dd.obs.len(), 0.0);
+        let snapshot = self.snapshot.get_or_insert_with(|| state.clone());
+        snapshot.clone_from(&state);
+        if self.float_update(&mut state).is_err() {
+            self.state = Some(state);
+            return EpochOutcome::FilterFailure;
+        }
+        self.record_residuals(false);
+
+        // 6. WAV: multipath estimate per pair, corrected observables, re-run from the snapshot.
+        if let Some(mp) = self.multipath.as_mut() {
+            mp.begin_epoch(&self.dd);
+            for (i, r) in self.solution.residuals.iter_mut().enumerate() {
+                let key = SeriesKey { sat: r.pair.sat, freq: r.pair.freq, kind: r.kind };
+                let obs_index = self.used_rows[i];
+                let slip = self.dd.obs[obs_index].slip;
+                let m = mp.push(key, r.pair.reference, r.residual_m, slip);
+                r.multipath_m = m;
+                self.corrections_m[obs_index] = m;
+            }
+            mp.end_epoch();
+            if let Some(snap) = self.snapshot.as_ref() {
+                state.clone_from(snap);
+            }
+            if self.float_update(&mut state).is_err() {
+                self.state = Some(state);
+                return EpochOutcome::FilterFailure;
+            }
+            self.record_residuals(true);
+        }
+        let out = self.filter.last_update();
+        self.solution.lom = out.lom;
+        self.solution.lom_critical = out.lom_critical;
+        self.solution.float_pos_m = Ecef::from(state.position_m());
+        self.solution.pos_m = self.solution.float_pos_m;
+        self.solution.cov_ecef_m2 = state.position_covariance_m2();
+
+        // 7. Integer ambiguity resolution.
+        let outcome = self.resolve(&mut state);
+        self.state = Some(state);
+        outcome
+    }
+
+    /// Adds, re-initialises and removes single-difference ambiguities (step 4) and advances the lock counts.
+    fn update_ambiguities(&mut self, state: &mut FilterState) -> Result<(), rtkwave_kalman::KalmanError> {
+        for &(sat, freq) in &self.dd.lost {
+            let key = ambiguity_key(sat, freq);
+            if state.has_ambiguity(key) {
+                state.remove_ambiguity(key)?;
+            }
+            self.locks.retain(|l| l.key != key);
+        }
+        let var = AMBIGUITY_INIT_STD_CYCLES * AMBIGUITY_INIT_STD_CYCLES;
+        for s in &self.dd.sats {
+            let key = ambiguity_key(s.sat, s.freq);
+            let (Some(phase), Some(code)) =
+                (self.dd.sd(s.sat, s.freq, DdKind::Phase), self.dd.sd(s.sat, s.freq, DdKind::Code))
+            else {
+                continue;
+            };
+            let Some(lambda) = s.freq.wavelength_m() else { continue };
+            // Φ_SD − P_SD/λ: the receiver clocks and the geometry cancel, the SD ambiguity remains (cycles).
+            let init = (phase.omc_m - code.omc_m) / lambda;
+            let slipped = s.slipped() || s.joined;
+            if !state.has_ambiguity(key) {
+                if state.ambiguity_keys().len() >= MAX_AMBIGUITIES {
+                    continue;
+                }
+                state.add_ambiguity(key, init, var)?;
+                self.locks.retain(|l| l.key != key);
+                self.locks.push(Lock { key, epochs: 0 });
+            } else if slipped {
+                state.reset_ambiguity(key, init, var)?;
+                if let Some(l) = self.locks.iter_mut().find(|l| l.key == key) {
+                    l.epochs = 0;
+                }
+            }
+            if let Some(l) = self.locks.iter_mut().find(|l| l.key == key) {
+                l.epochs = l.epochs.saturating_add(1);
+            } else {
+                self.locks.push(Lock { key, epochs: 1 });
+            }
+        }
+        Ok(())
+    }
+
+    /// Fills the measurement model from the DD epoch (with `corrections_m` subtracted) and updates `state`.
+    fn float_update(&mut self, state: &mut FilterState) -> Result<(), rtkwave_kalman::KalmanError> {
+        let n = state.dim();
+        self.model.begin(n)?;
+        self.used_rows.clear();
+        let x = state.x();
+        for (i, o) in self.dd.obs.iter().enumerate() {
+            let observed = o.observed_m - self.corrections_m[i];
+            let mut innovation = observed - o.computed_m;
+            let mut cols = None;
+            if o.kind == DdKind::Phase {
+                let (Some(si), Some(ri)) = (
+                    state.ambiguity_index(ambiguity_key(o.pair.sat, o.pair.freq)),
+                    state.ambiguity_index(ambiguity_key(o.pair.reference, o.pair.freq)),
+                ) else {
+                    continue;
+                };
+                innovation -= o.wavelength_m * (x[si] - x[ri]);
+                cols = Some((si, ri));
+                // A huge phase innovation on an ambiguity already known to better than a cycle is an outlier.
+                let (_, var_s) = state.ambiguity_cycles(ambiguity_key(o.pair.sat, o.pair.freq)).unwrap_or((0.0, 0.0));
+                if innovation.abs() > MAX_PHASE_INNOVATION_M && var_s < 1.0 {
+                    self.solution.rejected += 1;
+                    continue;
+                }
+            } else if innovation.abs() > MAX_CODE_INNOVATION_M {
+                self.solution.rejected += 1;
+                continue;
+            }
+            let row = self.model.push_row(innovation)?;
+            for k in 0..3 {
+                self.model.set_h(row, k, o.design[k])?;
+            }
+            if let Some((si, ri)) = cols {
+                self.model.set_h(row, si, o.wavelength_m)?;
+                self.model.set_h(row, ri, -o.wavelength_m)?;
+            }
+            self.used_rows.push(i);
+        }
+        let m = self.used_rows.len();
+        for a in 0..m {
+            for b in 0..m {
+                self.model.set_r(a, b, self.dd.cov(self.used_rows[a], self.used_rows[b]))?;
+            }
+        }
+        self.filter.update(state, &self.model)?;
+        Ok(())
+    }
+
+    /// Stores the a-posteriori residuals of the last update per pair (`corrected` = the WAV re-run).
+    fn record_residuals(&mut self, corrected: bool) {
+        let out = self.filter.last_update();
+        let v = out.residuals();
+        if !corrected {
+            self.solution.residuals.clear();
+            for (k, &i) in self.used_rows.iter().enumerate() {
+                let o = &self.dd.obs[i];
+                self.solution.residuals.push(PairResidual {
+                    pair: o.pair,
+                    kind: o.kind,
+                    residual_m: v[k],
+                    multipath_m: 0.0,
+                    corrected_residual_m: v[k],
+                });
+            }
+        } else {
+            // The re-run uses the same rows (same state dimension, same outlier decisions up to the
+            // corrections); match by pair to be safe.
+            for (k, &i) in self.used_rows.iter().enumerate() {
+                let o = &self.dd.obs[i];
+                if let Some(r) = self.solution.residuals.iter_mut().find(|r| r.pair == o.pair && r.kind == o.kind) {
+                    r.corrected_residual_m = v[k];
+                }
+            }
+        }
+    }
+
+    /// Step 7: LAMBDA on the eligible DD ambiguities, ratio test, fixed solution, optional hold.
+    fn resolve(&mut self, state: &mut FilterState) -> EpochOutcome {
+        self.amb.clear();
+        let min_lock = self.cfg.ambiguity.min_lock_epochs;
+        let fix_mask = self.cfg.ambiguity.fix_elev_mask_deg.to_radians();
+        let locked = |locks: &[Lock], key: AmbiguityKey| locks.iter().any(|l| l.key == key && l.epochs >= min_lock);
+        for g in &self.dd.groups {
+            if g.kind != DdKind::Phase || g.reference_elevation_rad < fix_mask {
+                continue;
+            }
+            let rkey = ambiguity_key(g.reference, g.freq);
+            if !state.has_ambiguity(rkey) || !locked(&self.locks, rkey) {
+                continue;
+            }
+            for o in &self.dd.obs[g.range()] {
+                let skey = ambiguity_key(o.pair.sat, o.pair.freq);
+                if o.elevation_sat_rad < fix_mask || !state.has_ambiguity(skey) || !locked(&self.locks, skey) {
+                    continue;
+                }
+                self.amb.push(DdAmbiguity { satellite: skey, reference: rkey, priority: o.elevation_sat_rad });
+            }
+        }
+        self.solution.n_ambiguities = self.amb.len();
+        if self.amb.len() < 2 {
+            self.solution.fix_reason = "too few locked ambiguities";
+            return EpochOutcome::Float;
+        }
+        let fix = match self.filter.resolve(state, &self.amb) {
+            Ok(f) => f,
+            Err(_) => {
+                self.solution.fix_reason = "lambda failed";
+                return EpochOutcome::Float;
+            }
+        };
+        self.solution.ratio = fix.ratio;
+        self.solution.success_rate = fix.bootstrap_success_rate;
+        if fix.status != FixStatus::Fixed {
+            self.solution.fix_reason = match fix.status {
+                FixStatus::TooFewAmbiguities => "too few ambiguities",
+                _ => "ratio test failed",
+            };
+            return EpochOutcome::Float;
+        }
+        self.solution.pos_m = Ecef::from(fix.fixed_position_m());
+        self.solution.cov_ecef_m2 = fix.fixed_position_covariance_m2();
+        self.solution.fix_reason = "ratio test passed";
+        if self.cfg.ambiguity.fix_and_hold && self.filter.hold(state).is_ok() {
+            self.solution.fix_reason = "ratio test passed; held";
+        }
+        EpochOutcome::Fixed
+    }
+}

@@ -1,0 +1,184 @@
+//! The WAV strategy's bookkeeping (de Souza, Monico & Pagamisse 2009, §3): one sliding wavelet estimator per
+//! DD series, a series per (satellite, frequency, code/phase) against the current reference satellite.
+//!
+//! Continuity across reference changes: a pair's series is kept as the recent DD residuals `v(r, s)`. When the
+//! reference of a frequency changes from r1 to r2, every series of that frequency is re-expressed with
+//! `v(r2, s) = v(r1, s) − v(r1, r2)` epoch by epoch (the old reference's own series becomes `−v(r1, r2)`), and
+//! its estimator is refilled from the re-expressed history, so the wavelet window does not restart (RTKLIB-style
+//! engines lose every series at a reference change). A series restarts after a cycle slip on its satellite
+//! (phase only) or a gap of one epoch or more.
+
+use crate::config::MultipathConfig;
+use rtkwave_core::SatId;
+use rtkwave_differencing::{DdEpoch, DdKind, FreqId};
+use rtkwave_wavelet::{
+    EstimatorConfig, EstimatorMode, Extrapolation, Mode, NoiseSigma, SlidingEstimator, ThresholdKind, ThresholdRule,
+    ThresholdScope, Wavelet, WaveletError,
+};
+
+/// Identity of one DD series: the non-reference satellite, its frequency and the observable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SeriesKey {
+    /// Satellite (the pair's non-reference satellite).
+    pub sat: SatId,
+    /// Frequency.
+    pub freq: FreqId,
+    /// Code or phase.
+    pub kind: DdKind,
+}
+
+#[derive(Debug, Clone)]
+struct Series {
+    key: SeriesKey,
+    estimator: SlidingEstimator,
+    /// Recent residuals against the current reference, oldest first: (epoch counter, m).
+    history: Vec<(u64, f64)>,
+    /// Epoch counter of the last sample.
+    last_epoch: u64,
+}
+
+/// Per-pair sliding estimators and their histories.
+#[derive(Debug, Clone)]
+pub struct MultipathCorrector {
+    config: EstimatorConfig,
+    window: usize,
+    series: Vec<Series>,
+    epoch: u64,
+    scratch: Vec<(u64, f64)>,
+}
+
+/// Parses the configured threshold rule name.
+pub fn threshold_rule(name: &str) -> Result<ThresholdRule, WaveletError> {
+    let (kind, scope) = match name {
+        "universal-hard" | "hard" => (ThresholdKind::Hard, ThresholdScope::Finest),
+        "universal-soft" | "soft" => (ThresholdKind::Soft, ThresholdScope::Finest),
+        "level-dependent-hard" => (ThresholdKind::Hard, ThresholdScope::LevelDependent),
+        "level-dependent-soft" => (ThresholdKind::Soft, ThresholdScope::LevelDependent),
+        _ => return Err(WaveletError::UnknownMode { name: format!("threshold rule {name:?} (expected universal-hard, universal-soft, level-dependent-hard or level-dependent-soft)") }),
+    };
+    Ok(ThresholdRule { kind, sigma: NoiseSigma::Mad, scope })
+}
+
+/// The estimator configuration of the options.
+pub fn estimator_config(cfg: &MultipathConfig) -> Result<EstimatorConfig, WaveletError> {
+    let wavelet = Wavelet::new(&cfg.wavelet)?;
+    let mode: Mode = cfg.boundary.parse()?;
+    let estimator_mode = match cfg.window.as_str() {
+        "paper" => EstimatorMode::Paper,
+        "causal" => EstimatorMode::Causal,
+        other => {
+            return Err(WaveletError::UnknownMode { name: format!("window {other:?} (expected paper or causal)") })
+        }
+    };
+    Ok(EstimatorConfig {
+        window: cfg.tau,
+        wavelet,
+        levels: cfg.levels,
+        mode,
+        rule: threshold_rule(&cfg.threshold)?,
+        estimator_mode,
+        extrapolation: Extrapolation::Hold,
+    })
+}
+
+impl MultipathCorrector {
+    /// Estimators configured from the options (checked here, once).
+    pub fn new(cfg: &MultipathConfig) -> Result<Self, WaveletError> {
+        let config = estimator_config(cfg)?;
+        SlidingEstimator::new(config.clone())?;
+        Ok(MultipathCorrector {
+            window: config.window,
+            config,
+            series: Vec::with_capacity(64),
+            epoch: 0,
+            scratch: Vec::with_capacity(256),
+        })
+    }
+
+    /// Starts an epoch: re-expresses the series of every frequency whose reference changed.
+    pub fn begin_epoch(&mut self, dd: &DdEpoch) {
+        self.epoch += 1;
+        for change in &dd.reference_changes {
+            let Some(old) = change.old else { continue };
+            for kind in [DdKind::Phase, DdKind::Code] {
+                self.rereference(change.freq, kind, old, change.new);
+            }
+        }
+    }
+
+    /// `v(r2, s) = v(r1, s) − v(r1, r2)` for every series of (freq, kind); see the module docs.
+    fn rereference(&mut self, freq: FreqId, kind: DdKind, old: SatId, new: SatId) {
+        let Some(pivot) = self.series.iter().position(|s| s.key.sat == new && s.key.freq == freq && s.key.kind == kind)
+        else {
+            // The new reference had no series: nothing to re-express against; restart the group.
+            self.series.retain(|s| !(s.key.freq == freq && s.key.kind == kind));
+            return;
+        };
+        self.scratch.clear();
+        self.scratch.extend_from_slice(&self.series[pivot].history);
+        let pivot_hist = std::mem::take(&mut self.scratch);
+        for s in self.series.iter_mut().filter(|s| s.key.freq == freq && s.key.kind == kind) {
+            if s.key.sat == new {
+                // The new reference's own series (against itself) is empty; it becomes the old reference's
+                // series against the new one: v(r2, r1) = −v(r1, r2).
+                s.key.sat = old;
+                for h in s.history.iter_mut() {
+                    h.1 = -h.1;
+                }
+            } else {
+                s.history.retain(|(e, _)| pivot_hist.iter().any(|(pe, _)| pe == e));
+                for h in s.history.iter_mut() {
+                    if let Some((_, pv)) = pivot_hist.iter().find(|(pe, _)| *pe == h.0) {
+                        h.1 -= pv;
+                    }
+                }
+            }
+            s.estimator.reset();
+            // Refill the window from the history (the estimates of past epochs are not needed).
+            let start = s.history.len().saturating_sub(self.window);
+            for &(_, v) in &s.history[start..] {
+                let _ = s.estimator.push(v);
+            }
+        }
+        self.scratch = pivot_hist;
+    }
+
+    /// Adds the residual of `key` at this epoch (against `reference`) and returns the multipath estimate for this
+    /// epoch, m (0 until the window is full). `slip`: the pair's ambiguity restarted at this epoch.
+    pub fn push(&mut self, key: SeriesKey, reference: SatId, residual_m: f64, slip: bool) -> f64 {
+        let _ = reference;
+        let epoch = self.epoch;
+        let idx = match self.series.iter().position(|s| s.key == key) {
+            Some(i) => i,
+            None => {
+                let Ok(estimator) = SlidingEstimator::new(self.config.clone()) else { return 0.0 };
+                self.series.push(Series {
+                    key,
+                    estimator,
+                    history: Vec::with_capacity(2 * self.window + 1),
+                    last_epoch: epoch,
+                });
+                self.series.len() - 1
+            }
+        };
+        let s = &mut self.series[idx];
+        let gap = s.last_epoch + 1 < epoch;
+        if (slip && key.kind == DdKind::Phase) || gap {
+            s.estimator.reset();
+            s.history.clear();
+        }
+        s.last_epoch = epoch;
+        if s.history.len() >= 2 * self.window {
+            s.history.remove(0);
+        }
+        s.history.push((epoch, residual_m));
+        s.estimator.push(residual_m).unwrap_or(0.0)
+    }
+
+    /// Ends the epoch: series not seen for longer than a window are dropped.
+    pub fn end_epoch(&mut self) {
+        let epoch = self.epoch;
+        let keep = self.window as u64;
+        self.series.retain(|s| s.last_epoch + keep >= epoch);
+    }
+}
