@@ -17,7 +17,7 @@
 //! - [`obsfile`], [`navfile`], [`fmt`]: RINEX 3.04 writers (and the nav reader for broadcast geometry).
 //! - [`write`](mod@write): [`write()`] a simulation to a folder (atomic; optional gzip).
 //! - [`run`]: [`run_simulate`], the one call behind `rtkwave simulate`.
-//! - [`error`]: [`SimError`].
+//! - [`error`][]: [`SimError`].
 
 pub mod constellation;
 pub mod error;

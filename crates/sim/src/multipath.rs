@@ -136,7 +136,7 @@ pub fn dll_error_chips(alpha: f64, theta_rad: f64, delay_chips: f64, spacing_chi
         let (f0, f1) = (f(x0), f(x1));
         if f0 >= 0.0 && f1 <= 0.0 && f0 != f1 {
             let r = x0 + (x1 - x0) * f0 / (f0 - f1);
-            if best.map_or(true, |b| r.abs() < b.abs()) {
+            if !best.is_some_and(|b| r.abs() >= b.abs()) {
                 best = Some(r);
             }
         }

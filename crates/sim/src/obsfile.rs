@@ -168,8 +168,8 @@ mod tests {
             sats: vec![SatObs {
                 sat: SatId::gps(5),
                 signals: vec![
-                    (signals[0].code, v(21_234_567.8904, None, Some(7))),
-                    (signals[0].phase, v(111_589_123.4567, Some(1), Some(7))),
+                    (signals[0].code, v(21_234_567.890_4, None, Some(7))),
+                    (signals[0].phase, v(111_589_123.456_7, Some(1), Some(7))),
                     (signals[0].doppler, v(-1234.5678, None, Some(7))),
                     (signals[0].snr, v(45.25, None, Some(7))),
                 ],

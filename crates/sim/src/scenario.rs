@@ -467,7 +467,7 @@ impl Receiver {
 }
 
 /// Output options.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
     /// Gzip the observation files (`.rnx.gz`).
@@ -476,12 +476,6 @@ pub struct OutputConfig {
     /// Also write the per-epoch rover multipath truth (`multipath.csv`).
     #[serde(default)]
     pub multipath_truth: bool,
-}
-
-impl Default for OutputConfig {
-    fn default() -> Self {
-        OutputConfig { gzip: false, multipath_truth: false }
-    }
 }
 
 impl Scenario {
@@ -536,6 +530,9 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |field: &str, reason: String| Err(SimError::InvalidField { field: field.to_string(), reason });
         self.start_time()?;
+        if self.seed > i64::MAX as u64 {
+            return bad("seed", format!("{}: must be at most {} (a TOML integer)", self.seed, i64::MAX));
+        }
         if self.name.is_empty() || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
             return bad("name", format!("{:?}: use letters, digits, '-' or '_'", self.name));
         }
@@ -605,7 +602,7 @@ impl Scenario {
             if !(s.duration_s > 0.0 && s.duration_s.is_finite()) {
                 return bad(&format!("rover.segments[{i}].duration_s"), format!("{}: must be > 0", s.duration_s));
             }
-            if !(s.speed_m_s.abs() <= 100.0) {
+            if s.speed_m_s.is_nan() || s.speed_m_s.abs() > 100.0 {
                 return bad(&format!("rover.segments[{i}].speed_m_s"), format!("{}: |v| ≤ 100 m/s", s.speed_m_s));
             }
             if s.speed_m_s != 0.0 && r.radius_m == 0.0 {
@@ -622,7 +619,7 @@ impl Scenario {
             ("atmosphere.iono_zenith_l1_m", self.atmosphere.iono_zenith_l1_m),
             ("atmosphere.tropo_zenith_m", self.atmosphere.tropo_zenith_m),
         ] {
-            if !(v >= 0.0 && v < 1000.0) {
+            if !(0.0..1000.0).contains(&v) {
                 return bad(f, format!("{v}: must be in [0, 1000)"));
             }
         }

@@ -292,7 +292,10 @@ pub fn simulate_with(
             let rc = ref_changes[next_ref_change];
             next_ref_change += 1;
             let highest = (0..ns)
-                .filter(|&i| mask_until[i].map_or(true, |u| u <= tag))
+                .filter(|&i| match mask_until[i] {
+                    Some(u) => u <= tag,
+                    None => true,
+                })
                 .filter_map(|i| elevation(i, 0).map(|e| (i, e)))
                 .filter(|&(_, e)| e >= mask_rad)
                 .max_by(|a, b| a.1.total_cmp(&b.1));
@@ -514,7 +517,7 @@ pub fn simulate_with(
             }
         }
     }
-    arcs.sort_by(|a, b| (a.receiver, a.sat, a.band, a.start).cmp(&(b.receiver, b.sat, b.band, b.start)));
+    arcs.sort_by_key(|a| (a.receiver, a.sat, a.band, a.start));
     events.sort_by_key(|e| e.time);
     let [base_obs, rover_obs] = obs;
     Ok(Simulation {

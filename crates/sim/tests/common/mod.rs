@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use rtkwave_core::constants::SPEED_OF_LIGHT_M_S;
-use rtkwave_core::{Ecef, GpsTime, SatId};
+use rtkwave_core::{Ecef, SatId};
 use rtkwave_sim::geometry::solve_light_time;
 use rtkwave_sim::{Receiver, SatelliteSource, Scenario, Simulation, TruthEpoch};
 use std::path::PathBuf;
@@ -55,8 +55,4 @@ pub fn reference(sim: &Simulation, k: usize) -> Option<SatId> {
         let c = |s: SatId| b.sat(s).unwrap().signals.iter().find(|(c, _)| c.0[0] == b'S').unwrap().1.value;
         c(*x).total_cmp(&c(*y)).then(y.cmp(x))
     })
-}
-
-pub fn at(t: GpsTime) -> GpsTime {
-    t
 }
