@@ -6,7 +6,8 @@
 //! 1. Q_â = Lᵀ D L, L unit lower triangular, D diagonal ([`ltdl`]).
 //! 2. Integer Gauss transformations (|L_ij| ≤ ½ after rounding) and neighbour permutations whenever
 //!    D_j + L²_{j+1,j} D_{j+1} < D_{j+1} give a unimodular Z with ẑ = Zᵀâ and Q_ẑ = ZᵀQ_âZ = Lᵀ D L (new L, D)
-//!    nearly diagonal and D nearly sorted (an LLL-type reduction).
+//!    nearly diagonal and D nearly sorted (an LLL-type reduction); done in the cheaper MLAMBDA order
+//!    (Chang et al. 2005): lazy size reduction and symmetric pivoting, see `Lambda::reduction`.
 //! 3. Depth-first search from the last component with Schnorr–Euchner zig-zag enumeration around the
 //!    conditional estimates ẑ_{i|I} = ẑ_i + Σ_{j>i} L_{ji}(z_j − ẑ_{j|J}), shrinking the ellipsoid to the
 //!    second-best squared norm found (MLAMBDA), for the two best candidates.
@@ -229,7 +230,11 @@ impl Lambda {
         }
     }
 
-    /// LAMBDA decorrelation (reduction), Z and Z⁻ᵀ start from the identity.
+    /// Decorrelation (reduction) in the MLAMBDA form (Chang, Yang & Zhou 2005, §3): before each swap test
+    /// only L_{k+1,k} is size-reduced; after a swap at k the pair (k+1, k+2), whose D_{k+1} changed, is
+    /// revisited instead of restarting from the end (symmetric pivoting); a final pass size-reduces every
+    /// L_ij. The result satisfies the same conditions as the LAMBDA reduction of de Jonge & Tiberius (1996):
+    /// |L_ij| ≤ ½ and D_k + L²_{k+1,k} D_{k+1} ≥ D_{k+1} − 1e-6 for every k. Z, Z⁻ᵀ start from the identity.
     fn reduction(&mut self) {
         let n = self.n;
         self.z.zero(n, n);
@@ -241,23 +246,24 @@ impl Lambda {
         if n < 2 {
             return;
         }
-        let mut j = n as isize - 2;
         let mut k = n as isize - 2;
-        while j >= 0 {
-            let ju = j as usize;
-            if j <= k {
-                for i in (ju + 1)..n {
-                    self.gauss(i, ju);
+        while k >= 0 {
+            let ku = k as usize;
+            self.gauss(ku + 1, ku);
+            let l10 = self.l.get(ku + 1, ku);
+            let del = self.d[ku] + l10 * l10 * self.d[ku + 1];
+            if del + 1e-6 < self.d[ku + 1] {
+                self.perm(ku, del);
+                if ku + 2 < n {
+                    k += 1;
                 }
-            }
-            let l10 = self.l.get(ju + 1, ju);
-            let del = self.d[ju] + l10 * l10 * self.d[ju + 1];
-            if del + 1e-6 < self.d[ju + 1] {
-                self.perm(ju, del);
-                k = j;
-                j = n as isize - 2;
             } else {
-                j -= 1;
+                k -= 1;
+            }
+        }
+        for j in (0..n - 1).rev() {
+            for i in (j + 1)..n {
+                self.gauss(i, j);
             }
         }
     }
