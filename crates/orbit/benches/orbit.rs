@@ -1,25 +1,27 @@
 //! Criterion benchmarks of the orbit layer: broadcast orbit evaluation per satellite and SPP per epoch.
 //!
-//! The SPP epoch is synthetic but realistic: the eight GPS satellites of the UPC1 epoch 2010-03-18 05:00:00
-//! are replaced by one real record (G06 of brdc0770.11n) rotated in the orbital plane, with pseudoranges made
-//! from the truth position, so that the benchmark needs no shared data.
+//! The SPP epoch is synthetic but realistic, so that the benchmark needs no shared data: a 24-satellite
+//! constellation in 6 planes made from one real record (G06 of brdc0770.11n) rotated in node and anomaly, seen
+//! from UPC1 at 2010-03-18 05:00:00 (9 satellites above the 10° mask), pseudoranges made from the truth position,
+//! solved with Klobuchar and Saastamoinen as in `rtkwave spp`.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rtkwave_core::constants::SPEED_OF_LIGHT_M_S;
-use rtkwave_core::{Ecef, EpochFlag, GpsEphemeris, GpsTime, ObsCode, ObsEpoch, ObsValue, SatId, SatObs};
+use rtkwave_core::{
+    Ecef, EpochFlag, GpsEphemeris, GpsTime, KlobucharParams, ObsCode, ObsEpoch, ObsValue, SatId, SatObs,
+};
 use rtkwave_orbit::{broadcast, range_with_earth_rotation, EphemerisStore, SppConfig, SppSolver};
 
 #[path = "../tests/common/brdc.rs"]
 mod brdc;
 
 fn constellation() -> Vec<GpsEphemeris> {
-    // Eight satellites spread over node and anomaly (orbits of the real G06 record, rotated).
-    (0..8)
+    (0..24u8)
         .map(|k| {
             let mut e = brdc::g06_0400();
-            e.sat = SatId::gps(k as u8 + 1);
-            e.omega0_rad += 0.9 * k as f64;
-            e.m0_rad += 2.4 * k as f64;
+            e.sat = SatId::gps(k + 1);
+            e.omega0_rad += (k / 4) as f64 * std::f64::consts::FRAC_PI_3;
+            e.m0_rad += (k % 4) as f64 * std::f64::consts::FRAC_PI_2 + (k / 4) as f64 * 0.26;
             e
         })
         .collect()
@@ -28,12 +30,18 @@ fn constellation() -> Vec<GpsEphemeris> {
 fn synthetic_epoch(store: &EphemerisStore, rx: &Ecef, t: GpsTime) -> ObsEpoch {
     let mut sats = Vec::new();
     for sat in store.satellites() {
-        // Pseudorange that a perfect receiver with a 1 ms clock offset would measure (no atmosphere).
+        // Pseudorange that a perfect receiver with a 1 ms clock offset would measure (no atmosphere: the solver's
+        // models then appear as metre-level residuals, which changes nothing in the cost).
         let mut p = 2.2e7;
+        let mut el = -1.0;
         for _ in 0..4 {
             let Ok(em) = store.emission_state(sat, t, p) else { break };
-            let (rho, _) = range_with_earth_rotation(rx, &em.state.pos_m);
+            let (rho, rot) = range_with_earth_rotation(rx, &em.state.pos_m);
+            el = rtkwave_core::coords::azimuth_elevation(rx, &rot).1;
             p = rho - SPEED_OF_LIGHT_M_S * (em.state.clock_bias_s - em.ephemeris.tgd_s) + SPEED_OF_LIGHT_M_S * 1e-3;
+        }
+        if el < 0.0 {
+            continue; // below the horizon: not observed
         }
         let v = ObsValue { value: p, lli: None, snr: None };
         sats.push(SatObs { sat, signals: vec![(ObsCode::new("C1C").expect("code"), v)] });
@@ -53,10 +61,22 @@ fn bench(c: &mut Criterion) {
 
     let rx = Ecef::new(4789013.0077, 176610.1555, 4195034.8091);
     let epoch = synthetic_epoch(&store, &rx, t);
-    let mut solver = SppSolver::new(SppConfig { ionosphere: false, troposphere: false, ..Default::default() });
-    c.bench_function("spp/epoch_8_sats_cold_start", |b| b.iter(|| solver.solve(black_box(&epoch), &store, None, None)));
-    c.bench_function("spp/epoch_8_sats_seeded", |b| {
-        b.iter(|| solver.solve(black_box(&epoch), &store, None, Some(&Ecef::new(4789000.0, 176600.0, 4195000.0))))
+    let klob = KlobucharParams {
+        alpha: [1.1176e-08, 7.4506e-09, -5.9605e-08, -5.9605e-08],
+        beta: [9.0112e+04, 0.0, -1.9661e+05, -6.5536e+04],
+    };
+    let mut solver = SppSolver::new(SppConfig::default());
+    let sol = solver.solve(&epoch, &store, Some(&klob), None).expect("synthetic epoch solves");
+    eprintln!(
+        "spp bench epoch: {} satellites observed, {} used, {} iterations from the Earth's centre",
+        epoch.sats.len(),
+        sol.n_used,
+        sol.iterations
+    );
+    c.bench_function("spp/epoch_cold_start", |b| b.iter(|| solver.solve(black_box(&epoch), &store, Some(&klob), None)));
+    let seed = Ecef::new(4789000.0, 176600.0, 4195000.0);
+    c.bench_function("spp/epoch_seeded", |b| {
+        b.iter(|| solver.solve(black_box(&epoch), &store, Some(&klob), Some(&seed)))
     });
 }
 
