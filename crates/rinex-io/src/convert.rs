@@ -63,21 +63,25 @@ fn written(o: &Observable) -> Option<&str> {
     }
 }
 
-/// Small cache of written type → code for the current constellation (types repeat every satellite).
-struct CodeCache {
-    entries: Vec<(Constellation, String, Option<ObsCode>)>,
-    major: u8,
-}
+/// Cache of written type → code: the types repeat for every satellite, so each distinct
+/// (constellation, type) is mapped once. Keys pack the constellation and the ≤ 3 type bytes in a u32.
+pub(crate) type CodeCache = Vec<(u32, Option<ObsCode>)>;
 
-impl CodeCache {
-    fn get(&mut self, c: Constellation, w: &str) -> Option<ObsCode> {
-        if let Some(e) = self.entries.iter().find(|e| e.0 == c && e.1 == w) {
-            return e.2;
-        }
-        let code = map_obs_type(self.major, c, w);
-        self.entries.push((c, w.to_string(), code));
-        code
+fn cached_code(cache: &mut CodeCache, major: u8, c: Constellation, w: &str) -> Option<ObsCode> {
+    let b = w.as_bytes();
+    if b.len() > 3 {
+        return None;
     }
+    let mut key = (c as u32 + 1) << 24;
+    for (i, &x) in b.iter().enumerate() {
+        key |= (x as u32) << (8 * (2 - i));
+    }
+    if let Some(&(_, code)) = cache.iter().find(|e| e.0 == key) {
+        return code;
+    }
+    let code = map_obs_type(major, c, w);
+    cache.push((key, code));
+    code
 }
 
 /// Converts one epoch (`None` when its time tag is outside 1980–2200). Satellites come out sorted by [`SatId`]; a satellite listed twice is merged;
@@ -88,15 +92,16 @@ pub(crate) fn convert_epoch(
     epoch: rinex::prelude::Epoch,
     flag: RxFlag,
     obs: &Observations,
-    cache: &mut Vec<(Constellation, String, Option<ObsCode>)>,
+    cache: &mut CodeCache,
 ) -> Option<ObsEpoch> {
     let time = epoch_to_gps(epoch, blank)?;
-    let mut cc = CodeCache { entries: std::mem::take(cache), major };
     let mut sats: Vec<SatObs> = Vec::with_capacity(32);
     let mut current: Option<SV> = None;
     for s in &obs.signals {
         let Some(sat) = sat_id(s.sv) else { continue };
-        let Some(code) = written(&s.observable).and_then(|w| cc.get(sat.constellation, w)) else { continue };
+        let Some(code) = written(&s.observable).and_then(|w| cached_code(cache, major, sat.constellation, w)) else {
+            continue;
+        };
         if !s.value.is_finite() {
             continue;
         }
@@ -118,7 +123,6 @@ pub(crate) fn convert_epoch(
             false
         }
     });
-    *cache = cc.entries;
     Some(ObsEpoch {
         time,
         flag: EpochFlag::from_digit(flag_digit(flag)),

@@ -187,15 +187,16 @@ pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result
     };
     let scan = scan_body(header.version.major, body, line0, header.time_system, types_of);
 
-    // Decode with the rinex crate.
-    let mut plain = String::with_capacity(parsed.patched.len() + body.len());
-    plain.push_str(&parsed.patched);
-    plain.push_str(body);
-    let decoded = catch_panic(|| rinex::Rinex::parse_with_diagnostics(&mut std::io::BufReader::new(plain.as_bytes())))
-        .map_err(|p| RinexIoError::Parse { path: path.to_path_buf(), detail: format!("rinex crate panicked: {p}") })?
-        .map_err(|e| RinexIoError::Parse { path: path.to_path_buf(), detail: e.to_string() })?;
+    // Decode with the rinex crate: the patched header followed by the (plain) body, without a copy.
+    let reader = std::io::Read::chain(parsed.patched.as_bytes(), body.as_bytes());
+    let decoded =
+        catch_panic(|| rinex::Rinex::parse_with_diagnostics(&mut std::io::BufReader::with_capacity(1 << 16, reader)))
+            .map_err(|p| RinexIoError::Parse {
+                path: path.to_path_buf(),
+                detail: format!("rinex crate panicked: {p}"),
+            })?
+            .map_err(|e| RinexIoError::Parse { path: path.to_path_buf(), detail: e.to_string() })?;
     let (rnx, diagnostics) = decoded;
-    drop(plain);
     let Some(record) = rnx.record.as_obs() else {
         return Err(RinexIoError::Parse { path: path.to_path_buf(), detail: "no observation record decoded".into() });
     };
