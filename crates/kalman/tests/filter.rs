@@ -98,6 +98,9 @@ fn static_l1_converges_and_fixes_true_integers() {
     // Float: the error is consistent with the filter covariance (χ²₃ at 99.9 % = 16.27).
     let e = err3(st.position_m(), sc.truth_m);
     assert!(mahalanobis3(e, st.position_covariance_m2()) < 16.27, "float error {e:?}");
+    // It has converged: from ~0.8 m (one epoch of 0.3 m code) to below 2 cm after 120 s of slow geometry change.
+    let c = st.position_covariance_m2();
+    assert!((c[0][0] + c[1][1] + c[2][2]).sqrt() < 0.02, "float sigma {c:?}");
     let fix = kf.last_fix();
     assert_eq!(fix.status, FixStatus::Fixed, "ratio {}", fix.ratio);
     assert!(first_fix.is_some());

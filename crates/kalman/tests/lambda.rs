@@ -1,5 +1,7 @@
 //! LAMBDA against brute force, Z unimodularity, the classic 3-D example.
 
+mod common;
+
 use proptest::prelude::*;
 use rtkwave_kalman::faer::Mat;
 use rtkwave_kalman::{bootstrap_success_rate, Lambda};
@@ -241,4 +243,51 @@ fn rejects_bad_input() {
 fn success_rate_one_dimensional() {
     // n = 1: P_s = 2Φ(1/(2σ)) − 1; σ = 0.25 cycle ⇒ 2Φ(2) − 1 = 0.954 499 736 103 642.
     assert!((bootstrap_success_rate(&[0.0625]) - 0.954_499_736_103_642).abs() < 1e-13);
+}
+
+#[test]
+fn success_rates_monte_carlo() {
+    // Draw â = a + C ξ (C Cᵀ = Q_â) for the classic example scaled to σ ≈ 0.3 cycle. Bootstrapping (sequential
+    // conditional rounding of ẑ with the reduced L, D) succeeds with probability exactly P_s,IB
+    // (Teunissen 1998); ILS (LAMBDA) succeeds at least as often (Teunissen 1999, optimality of ILS).
+    let q =
+        Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j] / 60.0);
+    let c = q.as_ref().llt(rtkwave_kalman::faer::Side::Lower).unwrap().L().to_owned();
+    let truth = [3.0, -7.0, 12.0];
+    let mut rng = common::Rng::new(99);
+    let mut lam = Lambda::with_capacity(3, 100_000);
+    let trials = 20_000;
+    let (mut ils_ok, mut boot_ok) = (0usize, 0usize);
+    let mut ps = 0.0;
+    for _ in 0..trials {
+        let xi = [rng.normal(), rng.normal(), rng.normal()];
+        let a: Vec<f64> = (0..3).map(|i| truth[i] + (0..=i).map(|k| c[(i, k)] * xi[k]).sum::<f64>()).collect();
+        let s = lam.solve(&a, q.as_ref()).unwrap();
+        ps = s.bootstrap_success_rate;
+        if lam.best() == truth {
+            ils_ok += 1;
+        }
+        // Bootstrapping in the decorrelated space, then back with Z⁻ᵀ.
+        let l = lam.decorrelated_factor();
+        let zh = lam.decorrelated_float();
+        let mut z = [0.0; 3];
+        let mut zc = [0.0; 3];
+        for i in (0..3).rev() {
+            zc[i] = zh[i] + ((i + 1)..3).map(|j| l[(j, i)] * (z[j] - zc[j])).sum::<f64>();
+            z[i] = zc[i].round();
+        }
+        let w = lam.z_inverse_transpose();
+        let ab: Vec<f64> = (0..3).map(|i| (0..3).map(|k| w[(i, k)] * z[k]).sum::<f64>()).collect();
+        if ab == truth {
+            boot_ok += 1;
+        }
+    }
+    let sigma = (ps * (1.0 - ps) / trials as f64).sqrt();
+    let boot = boot_ok as f64 / trials as f64;
+    let ils = ils_ok as f64 / trials as f64;
+    eprintln!("P_s,IB {ps:.4}, bootstrapping {boot:.4}, ILS {ils:.4}");
+    assert!(ps > 0.5 && ps < 0.99, "informative regime: P_s = {ps}");
+    assert!((boot - ps).abs() < 4.0 * sigma, "bootstrapping {boot} vs P_s,IB {ps} (sigma {sigma})");
+    // ILS ≥ bootstrapping in probability; after decorrelation the two are close (here within a few samples).
+    assert!(ils > boot - 3.0 * sigma && ils > ps - 4.0 * sigma, "ILS {ils} vs bootstrapping {boot}");
 }
