@@ -18,7 +18,7 @@ use std::f64::consts::PI;
 ///
 /// Returns 0 for a satellite at or below the horizon.
 pub fn klobuchar_delay_s(p: &KlobucharParams, t: GpsTime, lat_rad: f64, lon_rad: f64, az_rad: f64, el_rad: f64) -> f64 {
-    if !(el_rad > 0.0) {
+    if el_rad.is_nan() || el_rad <= 0.0 {
         return 0.0;
     }
     let e = el_rad / PI;

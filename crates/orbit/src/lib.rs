@@ -12,7 +12,7 @@
 //! - [`tropo`]: Saastamoinen troposphere with a standard atmosphere.
 //! - [`dop`]: dilutions of precision.
 //! - [`spp`]: [`SppSolver`], weighted least-squares code positioning with the receiver clock.
-//! - [`error`]: [`OrbitError`].
+//! - [`error`]: the error type, [`OrbitError`].
 //!
 //! Our own code throughout (the `rinex` crate's `nav` feature is not used). Units in names or doc comments;
 //! angles in radians; times are [`rtkwave_core::GpsTime`] (GPST).

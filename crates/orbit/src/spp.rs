@@ -45,7 +45,7 @@ pub enum CodeCombination {
 
 /// Noise amplification of the ionosphere-free code combination for equal noise on both codes:
 /// √(γ² + 1)/(γ − 1) ≈ 2.98.
-pub const IONO_FREE_NOISE_FACTOR: f64 = 2.978_404_794_564_058;
+pub const IONO_FREE_NOISE_FACTOR: f64 = 2.978_255_244_444_736;
 
 /// Settings of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -356,7 +356,7 @@ impl SppSolver {
         let mut below = 0usize;
         for c in &self.candidates[..n_cand] {
             let (range, sat_rot) = range_with_earth_rotation(&rx, &c.sat_pos_m);
-            if !(range > 0.0) {
+            if range.is_nan() || range <= 0.0 {
                 continue;
             }
             let los = (sat_rot - rx) / range;

@@ -74,7 +74,7 @@ impl EphemerisStore {
         let n_in = records.len();
         let mut records: Vec<GpsEphemeris> = records.into_iter().filter(|e| broadcast::validate(e).is_ok()).collect();
         let dropped_invalid = n_in - records.len();
-        records.sort_by(|a, b| (a.sat, a.toe, a.toc, a.iode, a.iodc).cmp(&(b.sat, b.toe, b.toc, b.iode, b.iodc)));
+        records.sort_by_key(|a| (a.sat, a.toe, a.toc, a.iode, a.iodc));
         let n_valid = records.len();
         records.dedup_by(|b, a| {
             a.sat == b.sat && a.toe == b.toe && a.toc == b.toc && a.iode == b.iode && a.iodc == b.iodc
@@ -143,14 +143,14 @@ impl EphemerisStore {
             }
             let dt = crate::broadcast::seconds_between(t, eph.toe);
             let limit = half_fit_interval_s(eph) + self.policy.fit_margin_s;
-            if nearest_healthy.map_or(true, |(d, _)| dt.abs() < d.abs()) {
+            if !matches!(nearest_healthy, Some((d, _)) if d.abs() <= dt.abs()) {
                 nearest_healthy = Some((dt, limit));
             }
             if dt.abs() > limit {
                 continue;
             }
             let key = (!iod_consistent(eph), dt.abs());
-            if best.map_or(true, |(_, k)| key < k) {
+            if !matches!(best, Some((_, k)) if k <= key) {
                 best = Some((eph, key));
             }
         }

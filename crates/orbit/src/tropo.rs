@@ -55,7 +55,7 @@ pub fn saastamoinen_delay_m(lat_rad: f64, height_m: f64, el_rad: f64, relative_h
 }
 
 fn delay_with_kelvin(lat_rad: f64, height_m: f64, el_rad: f64, relative_humidity: f64, kelvin: f64) -> f64 {
-    if !(el_rad > 0.0) || !(MODEL_HEIGHT_RANGE_M.0..=MODEL_HEIGHT_RANGE_M.1).contains(&height_m) {
+    if el_rad.is_nan() || el_rad <= 0.0 || !(MODEL_HEIGHT_RANGE_M.0..=MODEL_HEIGHT_RANGE_M.1).contains(&height_m) {
         return 0.0;
     }
     let atm = StandardAtmosphere::with_kelvin(height_m, relative_humidity, kelvin);
