@@ -424,7 +424,8 @@ impl KalmanFilter {
     /// `state.dim()`) and full measurement covariance R (m × m, symmetric positive definite).
     ///
     /// On error (dimension mismatch, NaN/∞ input, R or S not positive definite, capacity) the state is left
-    /// unchanged. With m = 0 the state is unchanged and the output is empty.
+    /// unchanged and the contents of [`Self::last_update`] are unspecified. With m = 0 the state is unchanged
+    /// and the output is empty.
     pub fn update_with(
         &mut self,
         state: &mut FilterState,
