@@ -3,7 +3,7 @@
 //! Teunissen (1995, *J. Geodesy* 70:65–82) with the modified search of Chang, Yang & Zhou (2005, MLAMBDA,
 //! *J. Geodesy* 79:552–565), in the formulation of de Jonge & Tiberius (1996, LGR-12):
 //!
-//! 1. Q_â = Lᵀ D L, L unit lower triangular, D diagonal ([`ltdl`]).
+//! 1. Q_â = Lᵀ D L, L unit lower triangular, D diagonal (`ltdl`).
 //! 2. Integer Gauss transformations (|L_ij| ≤ ½ after rounding) and neighbour permutations whenever
 //!    D_j + L²_{j+1,j} D_{j+1} < D_{j+1} give a unimodular Z with ẑ = Zᵀâ and Q_ẑ = ZᵀQ_âZ = Lᵀ D L (new L, D)
 //!    nearly diagonal and D nearly sorted (an LLL-type reduction); done in the cheaper MLAMBDA order
