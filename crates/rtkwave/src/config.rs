@@ -99,11 +99,21 @@ pub struct AmbiguityConfig {
     pub fix_elev_mask_deg: f64,
     /// Epochs a satellite must be tracked without slip before its ambiguity enters the fix.
     pub min_lock_epochs: u32,
+    /// A fix is accepted only when the bootstrapped success rate of the fixed set (Teunissen 1998) is at least
+    /// this, besides the ratio test: the ratio test alone accepts wrong integers when the float solution is
+    /// biased and overconfident (time-correlated code multipath after a restart).
+    pub min_success_rate: f64,
 }
 
 impl Default for AmbiguityConfig {
     fn default() -> Self {
-        AmbiguityConfig { ratio_threshold: 3.0, fix_and_hold: false, fix_elev_mask_deg: 15.0, min_lock_epochs: 5 }
+        AmbiguityConfig {
+            ratio_threshold: 3.0,
+            fix_and_hold: false,
+            fix_elev_mask_deg: 15.0,
+            min_lock_epochs: 5,
+            min_success_rate: 0.999,
+        }
     }
 }
 

@@ -561,6 +561,10 @@ impl Engine {
             };
             return EpochOutcome::Float;
         }
+        if fix.bootstrap_success_rate < self.cfg.ambiguity.min_success_rate {
+            self.solution.fix_reason = "ratio test passed but success rate too low";
+            return EpochOutcome::Float;
+        }
         self.solution.pos_m = Ecef::from(fix.fixed_position_m());
         self.solution.cov_ecef_m2 = fix.fixed_position_covariance_m2();
         self.solution.fix_reason = "ratio test passed";
