@@ -24,6 +24,10 @@ pub enum Command {
     Spp(SppArgs),
     /// Relative (RTK) positioning of a rover against a base: float and fixed ambiguities, Standard or WAV.
     Solve(Box<crate::solve_cmd::SolveArgs>),
+    /// Simulates base and rover RINEX files and the truth from a scenario (the paper's experiment).
+    Simulate(crate::simulate_cmd::SimulateArgs),
+    /// Standard and WAV on the same data: the paper's Tables 2 and 3, LOM, baseline length, truth errors, plots.
+    Compare(Box<crate::compare_cmd::CompareArgs>),
 }
 
 /// Code combination on the command line.

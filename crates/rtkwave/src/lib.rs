@@ -8,6 +8,7 @@
 //! - [`summary`]: error statistics against a truth position and the JSON/text summary of a run.
 //! - [`output`]: atomic file writing (temporary file in the same directory, fsync, rename).
 //! - [`solve_cmd`]: `rtkwave solve`, relative positioning (Standard or WAV) from base and rover RINEX.
+//! - [`simulate_cmd`]: `rtkwave simulate`, truth simulation of the paper's experiment (`rtkwave-sim`).
 //! - [`engine`]: the epoch loop, [`engine::Engine`]: SPP seed → prediction → double differences → float update
 //!   (→ wavelet correction → re-run) → LAMBDA.
 //! - [`multipath`]: the WAV strategy's per-pair wavelet series across reference changes.
@@ -16,16 +17,25 @@
 //! - [`pos`]: RTKLIB `.pos` solution format.
 //! - [`diag`]: per-epoch diagnostics (CSV or JSON lines).
 //! - [`truth`]: static or trajectory truth for error statistics.
+//! - [`compare_cmd`]: `rtkwave compare`, Standard and WAV on the same data side by side.
+//! - [`report`]: the comparison report: the paper's Tables 2 and 3, LOM, baseline length, TTFF, truth errors.
+//! - [`plots`]: the comparison figures (plotters, PNG and SVG, bundled font).
+//! - [`progress`]: a progress bar on stderr when it is a terminal.
 //! - [`error`]: [`Error`], wrapping the layers' errors into one line each.
 
 pub mod cli;
+pub mod compare_cmd;
 pub mod config;
 pub mod diag;
 pub mod engine;
 pub mod error;
 pub mod multipath;
 pub mod output;
+pub mod plots;
 pub mod pos;
+pub mod progress;
+pub mod report;
+pub mod simulate_cmd;
 pub mod solve_cmd;
 pub mod solve_summary;
 pub mod spp_cmd;

@@ -14,12 +14,27 @@ fn main() -> ExitCode {
             }
             print!("{}", run.summary);
         }),
+        Command::Simulate(args) => rtkwave::simulate_cmd::run(args).map(|report| print!("{report}")),
         Command::Solve(args) => rtkwave::solve_cmd::run(args).map(|summary| {
             for w in &summary.warnings {
                 eprintln!("rtkwave: warning: {w}");
             }
             print!("{summary}");
         }),
+        Command::Compare(args) => {
+            rtkwave::compare_cmd::run(args, |n| rtkwave::progress::Progress::stderr_if_terminal(n, "compare")).map(
+                |run| {
+                    let mut warnings = run.standard.result.summary.warnings.clone();
+                    warnings.extend(run.wavelet.result.summary.warnings.iter().cloned());
+                    warnings.dedup();
+                    for w in &warnings {
+                        eprintln!("rtkwave: warning: {w}");
+                    }
+                    print!("{}", run.comparison);
+                    println!("  wrote {} files to {}", run.written.len(), args.out_dir.display());
+                },
+            )
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
