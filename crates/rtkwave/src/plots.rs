@@ -263,10 +263,17 @@ fn pair_figures(
                 }
             })
             .collect::<Vec<_>>();
-        let shown = if total > pairs.len() { format!(" ({} of {total} pairs: the longest)", pairs.len()) } else { String::new() };
+        let shown = if total > pairs.len() {
+            format!(" ({} of {total} pairs: the longest)", pairs.len())
+        } else {
+            String::new()
+        };
         figs.push(Figure {
             name: format!("{stem}_{freq}_{}", kind_name(key.1)),
-            title: format!("{what}, {freq} {}{shown}", if key.1 == DdKind::Code { "pseudorange" } else { "carrier phase" }),
+            title: format!(
+                "{what}, {freq} {}{shown}",
+                if key.1 == DdKind::Code { "pseudorange" } else { "carrier phase" }
+            ),
             panels,
             cols: 3,
             panel_px: (PANEL_W, PANEL_H),
@@ -310,7 +317,11 @@ pub fn observation_figures(input: &PlotInput<'_>) -> Vec<Figure> {
     pair_figures("observations", what, ("o - c", STANDARD, omc), ("WAV multipath estimate", WAVELET, mp), input)
 }
 
-fn time_series(input: &PlotInput<'_>, epochs: &[EpochRecord], f: impl Fn(&EpochRecord) -> Option<f64>) -> Vec<(f64, f64)> {
+fn time_series(
+    input: &PlotInput<'_>,
+    epochs: &[EpochRecord],
+    f: impl Fn(&EpochRecord) -> Option<f64>,
+) -> Vec<(f64, f64)> {
     let Some(t0) = input.t0() else { return Vec::new() };
     let pts = epochs.iter().filter_map(|e| f(e).filter(|v| v.is_finite()).map(|v| (e.time.diff_s(t0), v))).collect();
     with_breaks(pts, input.gap_s())
@@ -334,7 +345,13 @@ pub fn lom_figure(input: &PlotInput<'_>) -> Figure {
         ],
         equal_aspect: false,
     };
-    Figure { name: "lom".into(), title: "LOM per epoch, Standard vs WAV".into(), panels: vec![panel], cols: 1, panel_px: (1100, 420) }
+    Figure {
+        name: "lom".into(),
+        title: "LOM per epoch, Standard vs WAV".into(),
+        panels: vec![panel],
+        cols: 1,
+        panel_px: (1100, 420),
+    }
 }
 
 /// East, north and up error against the truth over time (None without truth).
@@ -396,7 +413,13 @@ pub fn track_figure(input: &PlotInput<'_>) -> Figure {
         series: s,
         equal_aspect: true,
     };
-    Figure { name: "track".into(), title: "Horizontal track".into(), panels: vec![panel], cols: 1, panel_px: (720, 720) }
+    Figure {
+        name: "track".into(),
+        title: "Horizontal track".into(),
+        panels: vec![panel],
+        cols: 1,
+        panel_px: (720, 720),
+    }
 }
 
 /// The estimated baseline length over time, with the known length.
@@ -421,7 +444,13 @@ pub fn baseline_figure(input: &PlotInput<'_>) -> Figure {
         series: s,
         equal_aspect: false,
     };
-    Figure { name: "baseline_length".into(), title: "Baseline length".into(), panels: vec![panel], cols: 1, panel_px: (1100, 420) }
+    Figure {
+        name: "baseline_length".into(),
+        title: "Baseline length".into(),
+        panels: vec![panel],
+        cols: 1,
+        panel_px: (1100, 420),
+    }
 }
 
 /// Every figure of a comparison.
@@ -519,9 +548,7 @@ fn draw_err<E: std::fmt::Display>(e: E) -> String {
 fn render<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
     root.fill(&WHITE).map_err(draw_err)?;
     let (title, body) = root.split_vertically(TITLE_H);
-    title
-        .draw_text(&fig.title, &TextStyle::from((FONT, 17).into_font()).color(&BLACK), (10, 9))
-        .map_err(draw_err)?;
+    title.draw_text(&fig.title, &TextStyle::from((FONT, 17).into_font()).color(&BLACK), (10, 9)).map_err(draw_err)?;
     let cols = fig.cols.max(1).min(fig.panels.len().max(1));
     let rows = fig.panels.len().div_ceil(cols).max(1);
     let areas = body.split_evenly((rows, cols));
@@ -564,8 +591,9 @@ fn render<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Re
                                 .map_err(draw_err)?
                         };
                         if first && k == 0 {
-                            anno.label(s.label.clone())
-                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+                            anno.label(s.label.clone()).legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+                            });
                             labelled = true;
                         }
                         first = false;
@@ -599,7 +627,8 @@ fn render<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Re
 
 /// Registers the bundled font with plotters (idempotent; cheap: the font is parsed lazily).
 pub fn register_font() -> Result<(), String> {
-    plotters::style::register_font(FONT, FontStyle::Normal, FONT_TTF).map_err(|_| "the bundled font is invalid".to_string())
+    plotters::style::register_font(FONT, FontStyle::Normal, FONT_TTF)
+        .map_err(|_| "the bundled font is invalid".to_string())
 }
 
 /// The figure as PNG bytes.
@@ -687,7 +716,12 @@ mod tests {
                 title: "G06-G10 L1 PR".into(),
                 x_label: "s".into(),
                 y_label: "m".into(),
-                series: vec![series("a", STANDARD, Style::Line, (0..100).map(|i| (i as f64, (i as f64).sin())).collect())],
+                series: vec![series(
+                    "a",
+                    STANDARD,
+                    Style::Line,
+                    (0..100).map(|i| (i as f64, (i as f64).sin())).collect(),
+                )],
                 equal_aspect: false,
             }],
             cols: 3,

@@ -167,7 +167,11 @@ impl Acc {
         self.max = self.max.max(v.abs());
     }
     fn stats(&self) -> Option<ResidualStats> {
-        (self.n > 0).then(|| ResidualStats { epochs: self.n, rms_m: (self.sum_sq / self.n as f64).sqrt(), max_m: self.max })
+        (self.n > 0).then(|| ResidualStats {
+            epochs: self.n,
+            rms_m: (self.sum_sq / self.n as f64).sqrt(),
+            max_m: self.max,
+        })
     }
 }
 
@@ -601,9 +605,9 @@ pub fn verdict(standard: &StrategyReport, wavelet: &StrategyReport, tables: &[Pa
                 b * 100.0
             )
         }
-        (None, Some(r)) => format!(
-            "no position truth; against the known baseline length WAV's RMS discrepancy is {r:.3} x Standard's"
-        ),
+        (None, Some(r)) => {
+            format!("no position truth; against the known baseline length WAV's RMS discrepancy is {r:.3} x Standard's")
+        }
         (None, None) => "no truth and no known baseline length: nothing here shows whether WAV removed multipath \
                          (residual RMS ratios are not evidence)"
             .into(),
@@ -650,7 +654,14 @@ impl Comparison {
             baseline_length_m,
         );
         let tables = pair_tables(standard.0, wavelet.0);
-        Comparison { note: NOTE, verdict: verdict(&s, &w, &tables), standard: s, wavelet: w, tables, summaries: [standard.1, wavelet.1] }
+        Comparison {
+            note: NOTE,
+            verdict: verdict(&s, &w, &tables),
+            standard: s,
+            wavelet: w,
+            tables,
+            summaries: [standard.1, wavelet.1],
+        }
     }
 
     /// Pretty JSON with a final newline.
@@ -714,7 +725,12 @@ impl std::fmt::Display for Comparison {
             opt_cm(w.baseline_length.rms_discrepancy_m),
         )?;
         let num = |x: Option<f64>, d: usize| x.map(|v| format!("{v:.*}", d)).unwrap_or_else(|| "-".into());
-        row(f, "LOM max / mean", format!("{} / {}", num(s.lom.max, 2), num(s.lom.mean, 2)), format!("{} / {}", num(w.lom.max, 2), num(w.lom.mean, 2)))?;
+        row(
+            f,
+            "LOM max / mean",
+            format!("{} / {}", num(s.lom.max, 2), num(s.lom.mean, 2)),
+            format!("{} / {}", num(w.lom.max, 2), num(w.lom.mean, 2)),
+        )?;
         row(
             f,
             "LOM above critical",
