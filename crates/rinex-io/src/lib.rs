@@ -11,6 +11,22 @@
 //! - [`map_obs_type`]: RINEX-2 types (C1, P1, P2, L1, L2, ...) to RINEX-3 codes (RTKLIB's convention).
 //! - [`RinexIoError`]: every error names the file, and the line or epoch where known.
 //!
+//! ## `rinex` crate (0.24, no `nav` feature) behaviours that needed a guard
+//!
+//! | behaviour | guard |
+//! |---|---|
+//! | drops header types it does not accept (`X1` channel numbers): every later column lands on the wrong code | types renamed (`X1` → `W1`) in the copy of the header it parses, skipped on conversion ([`codes`]) |
+//! | `Rinex::from_file` panics (`expect`) on a missing file | bytes read here, [`RinexIoError::Io`] |
+//! | a blank `TIME OF FIRST OBS` system is read as TAI | tags taken as written, GPS by default ([`timescale`]) |
+//! | truncated files: `Ok` with a partial last epoch | structural walk of the text (`scan`), [`RinexIoError::Truncated`] |
+//! | epochs it cannot decode vanish (reported only through `parse_with_diagnostics`) | [`ObsWarning::EpochSkipped`] with the line, [`ObsWarning::EpochCountMismatch`] |
+//! | event epochs (flags 2–5) come back as decoding failures | recognised by the walk, kept in [`ObsFile::events`] |
+//! | corrupt CRINEX: errors, or panics in the decompressor | CRINEX decompressed first, under `catch_unwind` with a silenced, restored panic hook (`guard`) |
+//! | RINEX 2 navigation with a blank system column: no record; some RINEX 3 navigation headers: `TypeParsing` | own GPS navigation reader ([`nav`]) |
+//!
+//! Outside the crate: `rtkwave_core::GpsTime::from_calendar` overflows (panics in debug) on years far outside
+//! the GNSS era, so corrupt year fields are range-checked before it is called.
+//!
 //! Modules: [`source`] (bytes, gzip, identification), [`header`], [`codes`], [`timescale`],
 //! [`obs`], [`nav`]; private: `crinex`, `scan`, `convert`, `guard` (panic containment), `fields`.
 

@@ -1,8 +1,8 @@
 //! Reading an observation file: [`read_obs`] → [`ObsFile`] (header facts, epochs, warnings).
 //!
 //! Steps: load (plain or gzip) → identify (RINEX 2/3 observation, CRINEX 1/3) → read the header
-//! ([`crate::header`]) → decompress CRINEX ([`crate::crinex`]) → structural walk of the records
-//! ([`crate::scan`]) → decode with the `rinex` crate (under a panic guard) → convert to core types →
+//! ([`crate::header`]) → decompress CRINEX (`crinex`) → structural walk of the records
+//! (`scan`) → decode with the `rinex` crate (under a panic guard) → convert to core types →
 //! integrity checks (truncation, gaps, skipped epochs, header times).
 //!
 //! **Truncation policy.** A last epoch with fewer record lines than its epoch line declares, or whose
@@ -77,6 +77,14 @@ pub enum ObsWarning {
         /// Its beginning.
         text: String,
     },
+    /// The text holds more observation epochs than were decoded (beyond those reported as skipped):
+    /// the decoder dropped some silently.
+    EpochCountMismatch {
+        /// Observation epochs (flags 0/1) found by the structural walk of the text.
+        in_text: usize,
+        /// Epochs decoded and converted.
+        decoded: usize,
+    },
     /// The file is truncated (only with [`ObsReadOptions::allow_truncated`]); the incomplete epoch was
     /// dropped.
     Truncated {
@@ -100,6 +108,9 @@ impl fmt::Display for ObsWarning {
             ObsWarning::EpochSkipped { line: None, detail } => write!(f, "epoch skipped: {detail}"),
             ObsWarning::StrayLine { line, text } => write!(f, "line {line}: line outside any epoch ignored: {text:?}"),
             ObsWarning::Truncated { line, detail } => write!(f, "line {line}: truncated: {detail}"),
+            ObsWarning::EpochCountMismatch { in_text, decoded } => {
+                write!(f, "{in_text} observation epochs in the text, {decoded} decoded")
+            }
         }
     }
 }
@@ -205,11 +216,16 @@ pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result
     let mut events = Vec::new();
     let event_lines: Vec<usize> = scan.epochs.iter().filter(|e| e.flag >= 2).map(|e| e.line).collect();
     for d in &diagnostics {
-        if let ParsingDiagnosticKind::ObservationFailure(e) = &d.kind {
-            let line = line0 + d.record_line.saturating_sub(1);
-            if !event_lines.contains(&line) {
+        let line = line0 + d.record_line.saturating_sub(1);
+        match &d.kind {
+            ParsingDiagnosticKind::ObservationFailure(e) if !event_lines.contains(&line) => {
                 warnings.push(ObsWarning::EpochSkipped { line: Some(line), detail: e.to_string() });
             }
+            ParsingDiagnosticKind::DuplicateObservation { .. } => warnings.push(ObsWarning::EpochSkipped {
+                line: Some(line),
+                detail: "epoch repeated (same time and flag): the last one is kept".into(),
+            }),
+            _ => {}
         }
     }
     for (line, text) in &scan.stray_lines {
@@ -257,6 +273,11 @@ pub fn read_obs_text(path: &Path, text: &str, options: ObsReadOptions) -> Result
     }
     if epochs.is_empty() {
         return Err(RinexIoError::NoEpochs { path: path.to_path_buf() });
+    }
+    let in_text = scan.epochs.iter().filter(|e| e.flag <= 1 && !(drop_time.is_some() && e.time == drop_time)).count();
+    let skipped = warnings.iter().filter(|w| matches!(w, ObsWarning::EpochSkipped { .. })).count();
+    if epochs.len() + skipped < in_text {
+        warnings.push(ObsWarning::EpochCountMismatch { in_text, decoded: epochs.len() });
     }
 
     // Header times and gaps.

@@ -245,3 +245,24 @@ fn nav_record_with_d_exponents_and_bad_record() {
     }
     assert!(err.to_string().contains("bad.10n"));
 }
+
+#[test]
+fn corrupt_epoch_in_the_middle_is_skipped_with_its_line() {
+    let text = rinex3(&Gen::default());
+    let header_lines = text.lines().position(|l| l.contains("END OF HEADER")).unwrap() + 1;
+    let bad_line = header_lines + 4 * 5 + 1; // epoch line of the 5th epoch (08:20:04)
+    let text: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| if i + 1 == bad_line { l.replace("2024 06 24", "2024 x6 24") } else { l.to_string() } + "\n")
+        .collect();
+    let f = read_obs_text(Path::new("mid.obs"), &text, ObsReadOptions::default()).unwrap();
+    assert_eq!(f.epochs.len(), 9);
+    assert!(
+        f.warnings.iter().any(|w| matches!(w, ObsWarning::EpochSkipped { line: Some(l), .. } if *l == bad_line)),
+        "{:?}",
+        f.warnings
+    );
+    assert!(f.warnings.iter().any(|w| matches!(w, ObsWarning::Gap { missing: 1, .. })));
+    assert!(f.warnings.iter().any(|w| w.to_string().contains(&format!("line {bad_line}"))));
+}
