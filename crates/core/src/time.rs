@@ -63,7 +63,7 @@ impl GpsTime {
     }
     /// Seconds since the GPS epoch (f64: ~0.2 µs resolution in this era).
     pub fn seconds(self) -> f64 {
-        self.ns as f64 * 1e-9
+        self.ns as f64 / 1e9
     }
     /// From GPS week and seconds of week.
     pub fn from_week_tow(week: u32, tow_s: f64) -> Self {
@@ -108,7 +108,8 @@ impl GpsTime {
     }
     /// `self − other` in seconds (exact to the nanosecond before the conversion to f64).
     pub fn diff_s(self, other: GpsTime) -> f64 {
-        (self.ns - other.ns) as f64 * 1e-9
+        // Division (not multiplication by 1e-9) keeps whole seconds exact: 7500 s is 7500.0, not 7500.000000000001.
+        (self.ns - other.ns) as f64 / 1e9
     }
     /// Time difference `t − t_ref` in seconds, folded into ±half a week (IS-GPS-200 §20.3.3.3.3.1 "tk").
     pub fn week_crossover_s(dt_s: f64) -> f64 {

@@ -1,0 +1,148 @@
+//! Simulation-vs-truth cases of `cargo xtask validate` (issue #6 bars), through `rtkwave simulate` and
+//! `rtkwave solve`.
+//!
+//! Per seed: S0 (no multipath) and S1 (paper-comparable multipath) are simulated, then solved with the Standard
+//! and the WAV strategy. Bars: S0, WAV's 3D truth error RMS within 10 % of Standard's (median over seeds); S1,
+//! WAV's baseline-length RMS error at most a third of Standard's (median) and WAV fixed within 7 minutes (every
+//! seed); no wrong fix in any run.
+
+use crate::validate::{json_get, push, summary_of, Bar, Check};
+use crate::workspace_root;
+use std::path::Path;
+
+fn base_position(sim_dir: &Path) -> Result<String, String> {
+    let text =
+        std::fs::read_to_string(sim_dir.join("simulation.toml")).map_err(|e| format!("{}: {e}", sim_dir.display()))?;
+    let line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("base_ecef_m"))
+        .ok_or_else(|| format!("{}: no base_ecef_m in simulation.toml", sim_dir.display()))?;
+    let inner = line.split('[').nth(1).and_then(|s| s.split(']').next()).ok_or("malformed base_ecef_m")?;
+    Ok(inner.split(',').map(str::trim).collect::<Vec<_>>().join(","))
+}
+
+fn find(dir: &Path, stem: &str) -> String {
+    let gz = dir.join(format!("{stem}.rnx.gz"));
+    if gz.exists() { gz } else { dir.join(format!("{stem}.rnx")) }.to_string_lossy().into_owned()
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+/// Runs the simulation cases and appends their checks.
+pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut Vec<Check>, notes: &mut Vec<String>) {
+    let scen = workspace_root().join("testdata/scenarios");
+    let mut s0_ratio = Vec::new();
+    let mut s1_bl_ratio = Vec::new();
+    let mut s1_ttff_max: f64 = 0.0;
+    let mut wrong = 0.0;
+    let mut runs = 0usize;
+    let mut failures = Vec::new();
+    for seed in 1..=seeds {
+        for name in ["s0", "s1"] {
+            let dir = out.join(format!("{name}-seed{seed}"));
+            let sim_args: Vec<String> = vec![
+                "simulate".into(),
+                "--scenario".into(),
+                scen.join(format!("{name}.toml")).to_string_lossy().into_owned(),
+                "--out".into(),
+                dir.to_string_lossy().into_owned(),
+                "--seed".into(),
+                seed.to_string(),
+            ];
+            let st = std::process::Command::new(bin).args(&sim_args).output();
+            if !matches!(&st, Ok(o) if o.status.success()) {
+                failures.push(format!("{name} seed {seed}: simulate failed"));
+                continue;
+            }
+            let base = match base_position(&dir) {
+                Ok(b) => b,
+                Err(e) => {
+                    failures.push(e);
+                    continue;
+                }
+            };
+            let mut res = Vec::new();
+            for mp in ["none", "wavelet"] {
+                let summary = dir.join(format!("{mp}.json"));
+                let args: Vec<String> = [
+                    "solve",
+                    "--rover",
+                    &find(&dir, "rover"),
+                    "--base",
+                    &find(&dir, "base"),
+                    "--nav",
+                    &dir.join("nav.rnx").to_string_lossy(),
+                    "--base-pos",
+                    &base,
+                    "--truth-csv",
+                    &dir.join("truth.csv").to_string_lossy(),
+                    "--freq",
+                    "l1",
+                    "--multipath",
+                    mp,
+                    "--out",
+                    &dir.join(format!("{mp}.pos")).to_string_lossy(),
+                    "--summary",
+                    &summary.to_string_lossy(),
+                ]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+                match summary_of(bin, &args, &summary) {
+                    Ok(v) => res.push(v),
+                    Err(e) => failures.push(format!("{name} seed {seed} {mp}: {e}")),
+                }
+            }
+            if res.len() != 2 {
+                continue;
+            }
+            runs += 2;
+            wrong += json_get(&res[0], "wrong_fixes").unwrap_or(f64::NAN)
+                + json_get(&res[1], "wrong_fixes").unwrap_or(f64::NAN);
+            if name == "s0" {
+                if let (Some(a), Some(b)) = (json_get(&res[0], "error_3d_rms_m"), json_get(&res[1], "error_3d_rms_m")) {
+                    s0_ratio.push(b / a);
+                }
+            } else {
+                if let (Some(a), Some(b)) =
+                    (json_get(&res[0], "baseline_length_rms_error_m"), json_get(&res[1], "baseline_length_rms_error_m"))
+                {
+                    s1_bl_ratio.push(b / a);
+                }
+                s1_ttff_max = s1_ttff_max.max(json_get(&res[1], "ttff_s").unwrap_or(f64::INFINITY));
+            }
+        }
+    }
+    push(
+        checks,
+        "S0 (no multipath)",
+        "WAV / Standard 3D truth error RMS (median)",
+        median(s0_ratio),
+        Bar::AtMost(1.10),
+    );
+    push(
+        checks,
+        "S1 (paper-comparable)",
+        "WAV / Standard baseline-length RMS error (median)",
+        median(s1_bl_ratio),
+        Bar::AtMost(1.0 / 3.0),
+    );
+    push(
+        checks,
+        "S1 (paper-comparable)",
+        "WAV time to first fix, worst seed (s)",
+        (runs > 0).then_some(s1_ttff_max),
+        Bar::AtMost(420.0),
+    );
+    push(checks, "S0+S1", &format!("wrong fixes over {runs} runs"), (runs > 0).then_some(wrong), Bar::AtMost(0.0));
+    notes.push(format!("simulation: {seeds} seeds x (S0, S1) x (Standard, WAV); outputs in {}", out.display()));
+    for f in failures {
+        notes.push(format!("simulation failure: {f}"));
+    }
+}
