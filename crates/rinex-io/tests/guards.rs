@@ -266,3 +266,20 @@ fn corrupt_epoch_in_the_middle_is_skipped_with_its_line() {
     assert!(f.warnings.iter().any(|w| matches!(w, ObsWarning::Gap { missing: 1, .. })));
     assert!(f.warnings.iter().any(|w| w.to_string().contains(&format!("line {bad_line}"))));
 }
+
+#[test]
+fn crlf_line_endings_read_like_lf() {
+    for v3 in [true, false] {
+        let text = if v3 { rinex3(&Gen::default()) } else { rinex2(&Gen::default()) };
+        let crlf = text.replace('\n', "\r\n");
+        let a = read_obs_text(Path::new("lf.obs"), &text, ObsReadOptions::default()).unwrap();
+        let b = read_obs_bytes(Path::new("crlf.obs"), crlf.into_bytes(), ObsReadOptions::default()).unwrap();
+        assert_eq!(a.epochs, b.epochs);
+        assert_eq!(a.header, b.header);
+        assert!(b.warnings.is_empty(), "{:?}", b.warnings);
+    }
+    let nav = nav2().replace('\n', "\r\n");
+    let n = rtkwave_rinex_io::read_nav_bytes(Path::new("crlf.10n"), nav.into_bytes()).unwrap();
+    assert_eq!(n.ephemerides.len(), 1);
+    assert_eq!(n.ephemerides[0].fit_interval_h, 6.0);
+}
