@@ -26,6 +26,8 @@ pub enum Command {
     Solve(Box<crate::solve_cmd::SolveArgs>),
     /// Simulates base and rover RINEX files and the truth from a scenario (the paper's experiment).
     Simulate(crate::simulate_cmd::SimulateArgs),
+    /// The paper's experiment in one step: simulate, run Standard and WAV, write the comparison (no data needed).
+    Demo(crate::demo_cmd::DemoArgs),
     /// Standard and WAV on the same data: the paper's Tables 2 and 3, LOM, baseline length, truth errors, plots.
     Compare(Box<crate::compare_cmd::CompareArgs>),
 }

@@ -8,6 +8,7 @@
 //! - [`summary`]: error statistics against a truth position and the JSON/text summary of a run.
 //! - [`output`]: atomic file writing (temporary file in the same directory, fsync, rename).
 //! - [`solve_cmd`]: `rtkwave solve`, relative positioning (Standard or WAV) from base and rover RINEX.
+//! - [`demo_cmd`]: `rtkwave demo`, the paper's experiment simulated, Standard vs WAV, in one step.
 //! - [`simulate_cmd`]: `rtkwave simulate`, truth simulation of the paper's experiment (`rtkwave-sim`).
 //! - [`engine`]: the epoch loop, [`engine::Engine`]: SPP seed → prediction → double differences → float update
 //!   (→ wavelet correction → re-run) → LAMBDA.
@@ -26,6 +27,7 @@
 pub mod cli;
 pub mod compare_cmd;
 pub mod config;
+pub mod demo_cmd;
 pub mod diag;
 pub mod engine;
 pub mod error;

@@ -14,6 +14,13 @@ fn main() -> ExitCode {
             }
             print!("{}", run.summary);
         }),
+        Command::Demo(args) => {
+            rtkwave::demo_cmd::run(args, |n| rtkwave::progress::Progress::stderr_if_terminal(n, "demo")).map(|run| {
+                print!("{}", run.comparison);
+                println!("  wrote {} files to {}", run.written.len(), args.out.display());
+                println!("  look at {}/tables.md and the figures there", args.out.display());
+            })
+        }
         Command::Simulate(args) => rtkwave::simulate_cmd::run(args).map(|report| print!("{report}")),
         Command::Solve(args) => rtkwave::solve_cmd::run(args).map(|summary| {
             for w in &summary.warnings {
