@@ -254,7 +254,7 @@ fn run_one(
         }))
     });
     let result = run_engine(inputs, &cfg, files, baseline_length_m, |sol, engine| {
-        epochs.push(EpochRecord::from_solution(sol, engine.last_double_differences()));
+        epochs.push(EpochRecord::from_solution(sol, engine));
         if let Some(w) = writer.as_mut() {
             w.push(sol, engine);
         }

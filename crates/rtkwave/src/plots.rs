@@ -295,24 +295,65 @@ pub fn residual_figures(input: &PlotInput<'_>) -> Vec<Figure> {
     )
 }
 
-/// DD observations o − c per pair (Standard run; float ambiguity removed for phase) and WAV's multipath
-/// estimate (the paper's Figs. 8–17). The computed DD is taken at the truth, or at the Standard solution
-/// without truth.
+/// DD observations o − c per pair from the Standard run, with WAV's multipath estimate (the paper's
+/// Figs. 8–17). The computed DD is taken at the truth, or at the Standard solution without truth. Phase: the raw
+/// o − c (λ N + errors) less λ·round(median/λ) per continuous arc (between slips and gaps), i.e. the integer
+/// ambiguity removed when the arc's errors stay below half a cycle.
 pub fn observation_figures(input: &PlotInput<'_>) -> Vec<Figure> {
     let Some(t0) = input.t0() else { return Vec::new() };
     let truth = input.truth;
-    let omc = per_pair(input.standard, t0, |e, r| {
-        let at = match truth {
-            Some(t) => t.at(e.time)?,
-            None => e.pos_m,
+    let gap = input.gap_s();
+    // Per (band, kind), per pair: arcs of (t, raw o − c).
+    let mut arcs: BTreeMap<(u8, DdKind), BTreeMap<PairId, Vec<Vec<(f64, f64)>>>> = BTreeMap::new();
+    for e in input.standard {
+        let Some(at) = (match truth {
+            Some(t) => t.at(e.time),
+            None => e.has_solution().then_some(e.pos_m),
+        }) else {
+            continue;
         };
-        Some(r.omc_m(&e.float_pos_m, &at))
-    });
+        let t = e.time.diff_s(t0);
+        for r in &e.residuals {
+            let v = r.raw_omc_m(&e.float_pos_m, &at);
+            if !v.is_finite() {
+                continue;
+            }
+            let list = arcs.entry((r.pair.freq.band, r.kind)).or_default().entry(r.pair).or_default();
+            let new_arc = match list.last().and_then(|a| a.last()) {
+                None => true,
+                Some(&(tl, _)) => r.slip || t - tl > gap,
+            };
+            if new_arc {
+                list.push(Vec::new());
+            }
+            if let Some(a) = list.last_mut() {
+                a.push((t, v));
+            }
+        }
+    }
+    let mut omc: SeriesMap = BTreeMap::new();
+    for ((band, kind), pairs) in arcs {
+        for (pair, list) in pairs {
+            let lambda = pair.freq.wavelength_m().unwrap_or(f64::NAN);
+            let out = omc.entry((band, kind)).or_default().entry(pair).or_default();
+            for arc in list {
+                let shift = if kind == DdKind::Phase && lambda.is_finite() {
+                    let mut v: Vec<f64> = arc.iter().map(|p| p.1).collect();
+                    let mid = v.len() / 2;
+                    v.select_nth_unstable_by(mid, f64::total_cmp);
+                    lambda * (v[mid] / lambda).round()
+                } else {
+                    0.0
+                };
+                out.extend(arc.into_iter().map(|(t, v)| (t, v - shift)));
+            }
+        }
+    }
     let mp = per_pair(input.wavelet, t0, |_, r| Some(r.multipath_m));
     let what = if truth.is_some() {
-        "DD observations o - c at the truth (phase: float ambiguity removed), with WAV's multipath estimate"
+        "DD observations o - c at the truth (phase: integer removed per arc), with WAV's multipath estimate"
     } else {
-        "DD observations o - c at the Standard solution (phase: float ambiguity removed), with WAV's multipath estimate"
+        "DD observations o - c at the Standard solution (phase: integer removed per arc), with WAV's multipath estimate"
     };
     pair_figures("observations", what, ("o - c", STANDARD, omc), ("WAV multipath estimate", WAVELET, mp), input)
 }
@@ -540,6 +581,17 @@ fn ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     (xr, yr)
 }
 
+/// A tick label: at most 4 decimals, trailing zeros dropped.
+fn tick(v: f64) -> String {
+    let s = format!("{v:.4}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
+}
+
 fn draw_err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
@@ -565,6 +617,8 @@ fn render<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Re
             .configure_mesh()
             .x_labels(6)
             .y_labels(6)
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
             .x_desc(&panel.x_label)
             .y_desc(&panel.y_label)
             .label_style((FONT, 10))

@@ -15,11 +15,11 @@
 //! Every figure is computed from the per-epoch records ([`EpochRecord`]) kept during the runs, so the report can
 //! be recomputed from the diagnostics (`--diag`).
 
-use crate::engine::{EpochOutcome, EpochSolution};
+use crate::engine::{ambiguity_key, Engine, EpochOutcome, EpochSolution};
 use crate::solve_summary::{SolveSummary, WRONG_FIX_THRESHOLD_M};
 use crate::truth::Truth;
 use rtkwave_core::{coords::ecef_vector_to_enu, Ecef, Geodetic, GpsTime};
-use rtkwave_differencing::{DdEpoch, DdKind, PairId};
+use rtkwave_differencing::{DdKind, PairId};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
@@ -45,13 +45,18 @@ pub struct ResidualRecord {
     pub corrected_residual_m: f64,
     /// ∂DD/∂x_rover, the design row of the pair (unit-vector difference), for o − c at another position.
     pub design: [f64; 3],
+    /// Phase: the float DD ambiguity of the filter state after the epoch, λ (N̂_sat − N̂_ref), m (0 for code).
+    pub ambiguity_m: f64,
+    /// The pair's ambiguity continuity broke at this epoch (slip or new channel).
+    pub slip: bool,
 }
 
 impl ResidualRecord {
     /// The DD observation minus the DD computed at `at` (ECEF m), minus the filter's float ambiguity for phase:
     /// `o − c(at) − λ N̂ = ê + a·(x̂ − at)` with ê the final a-posteriori residual, a the design row and x̂ the
-    /// float position of that update (first-order in |x̂ − at|, whose second-order term is |x̂ − at|²/ρ ≈ 1e-13 m
-    /// for a metre). For the WAV run the multipath estimate is added back: the observation before correction.
+    /// float position of that update (first order in |x̂ − at|; the second-order term is |x̂ − at|²/ρ, about
+    /// 1e-13 m for a metre). For the WAV run the multipath estimate is added back: the observation before the
+    /// correction.
     pub fn omc_m(&self, float_pos_m: &Ecef, at: &Ecef) -> f64 {
         let d = float_pos_m - at;
         self.corrected_residual_m
@@ -59,6 +64,12 @@ impl ResidualRecord {
             + self.design[0] * d.x
             + self.design[1] * d.y
             + self.design[2] * d.z
+    }
+
+    /// The raw DD observation minus the DD computed at `at`, m: [`Self::omc_m`] plus the float ambiguity back
+    /// (phase: `λ N + errors`, the integer not removed).
+    pub fn raw_omc_m(&self, float_pos_m: &Ecef, at: &Ecef) -> f64 {
+        self.omc_m(float_pos_m, at) + self.ambiguity_m
     }
 }
 
@@ -86,23 +97,37 @@ pub struct EpochRecord {
 }
 
 impl EpochRecord {
-    /// The record of one engine epoch; `dd` (the engine's last double differences) gives the design rows.
-    pub fn from_solution(sol: &EpochSolution, dd: &DdEpoch) -> Self {
+    /// The record of one engine epoch, taken right after [`Engine::process`]: the engine's last double
+    /// differences give the design rows and slip flags, its filter state the float ambiguities.
+    pub fn from_solution(sol: &EpochSolution, engine: &Engine) -> Self {
+        let dd = engine.last_double_differences();
+        let state = engine.filter_state();
         let residuals = sol
             .residuals
             .iter()
-            .map(|r| ResidualRecord {
-                pair: r.pair,
-                kind: r.kind,
-                residual_m: r.residual_m,
-                multipath_m: r.multipath_m,
-                corrected_residual_m: r.corrected_residual_m,
-                design: dd
-                    .obs
-                    .iter()
-                    .find(|o| o.pair == r.pair && o.kind == r.kind)
-                    .map(|o| o.design)
-                    .unwrap_or([f64::NAN; 3]),
+            .map(|r| {
+                let obs = dd.obs.iter().find(|o| o.pair == r.pair && o.kind == r.kind);
+                let ambiguity_m = match (r.kind, state, obs) {
+                    (DdKind::Phase, Some(st), Some(o)) => {
+                        let n = |sat| st.ambiguity_cycles(ambiguity_key(sat, r.pair.freq)).map(|(v, _)| v);
+                        match (n(r.pair.sat), n(r.pair.reference)) {
+                            (Some(a), Some(b)) => o.wavelength_m * (a - b),
+                            _ => f64::NAN,
+                        }
+                    }
+                    (DdKind::Phase, _, _) => f64::NAN,
+                    (DdKind::Code, _, _) => 0.0,
+                };
+                ResidualRecord {
+                    pair: r.pair,
+                    kind: r.kind,
+                    residual_m: r.residual_m,
+                    multipath_m: r.multipath_m,
+                    corrected_residual_m: r.corrected_residual_m,
+                    design: obs.map(|o| o.design).unwrap_or([f64::NAN; 3]),
+                    ambiguity_m,
+                    slip: obs.is_some_and(|o| o.slip),
+                }
             })
             .collect();
         EpochRecord {
@@ -774,6 +799,8 @@ mod tests {
                     multipath_m: 0.0,
                     corrected_residual_m: v,
                     design: [0.0; 3],
+                    ambiguity_m: 0.0,
+                    slip: false,
                 })
                 .collect(),
         }
@@ -821,6 +848,8 @@ mod tests {
             multipath_m: 0.25,
             corrected_residual_m: 0.5,
             design: [0.5, -0.5, 0.0],
+            ambiguity_m: 0.0,
+            slip: false,
         };
         let x = Ecef::new(1.0, 2.0, 3.0);
         assert_eq!(r.omc_m(&x, &x), 0.75);
