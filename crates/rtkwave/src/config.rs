@@ -103,6 +103,19 @@ pub struct AmbiguityConfig {
     /// this, besides the ratio test: the ratio test alone accepts wrong integers when the float solution is
     /// biased and overconfident (time-correlated code multipath after a restart).
     pub min_success_rate: f64,
+    /// A fix needs at least this many carrier-phase redundancies: fixed DD ambiguities minus the 3 position
+    /// unknowns (`fix_validation` rule 1). With 3 or fewer fixed ambiguities every integer vector fits the
+    /// phases exactly and a wrong fix cannot be detected (Teunissen & Verhagen 2009; RTKLIB demo5
+    /// `pos2-minfixsats`).
+    pub min_fix_redundancy: u32,
+    /// Fixed-solution residual test (RTKLIB `valpos`): every fixed DD carrier-phase residual must be within
+    /// this many σ of the stochastic model; a failing pair is excluded and the search repeated. 0 disables.
+    pub fixed_residual_sigma: f64,
+    /// Most pairs excluded by the residual test before the epoch is left float.
+    pub max_residual_exclusions: u32,
+    /// A fix is reported only after this many consecutive epochs with consistent integers
+    /// (`fix_validation` rule 3; 1 reports every validated fix).
+    pub confirm_epochs: u32,
 }
 
 impl Default for AmbiguityConfig {
@@ -113,6 +126,10 @@ impl Default for AmbiguityConfig {
             fix_elev_mask_deg: 15.0,
             min_lock_epochs: 5,
             min_success_rate: 0.999,
+            min_fix_redundancy: 2,
+            fixed_residual_sigma: 4.0,
+            max_residual_exclusions: 2,
+            confirm_epochs: 1,
         }
     }
 }

@@ -21,6 +21,7 @@
 //! and are counted by reason in [`EpochOutcome`]; the run goes on.
 
 use crate::config::{Config, Freq, Mode, MultipathMethod};
+use crate::fix_validation::{fixed_redundancy, max_normalized_fixed_residual, FixConfirmation};
 use crate::multipath::{MultipathCorrector, SeriesKey};
 use rtkwave_core::{coords::ecef_to_enu_rotation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId};
 use rtkwave_differencing::{
@@ -44,6 +45,9 @@ const MAX_MEASUREMENTS: usize = 192;
 const MAX_PHASE_INNOVATION_M: f64 = 5.0;
 /// A code innovation larger than this is rejected as an outlier, m (RTKLIB `maxinno` is 30 m).
 const MAX_CODE_INNOVATION_M: f64 = 30.0;
+
+/// `fix_reason` of a validated fix still waiting for `confirm_epochs` consecutive consistent epochs.
+const UNCONFIRMED: &str = "validated fix not yet confirmed";
 
 /// Errors that stop a run (per-epoch problems are counted, not raised).
 #[derive(Debug, thiserror::Error)]
@@ -117,6 +121,9 @@ pub struct EpochSolution {
     pub lom_critical: f64,
     /// Why the fix was or was not accepted.
     pub fix_reason: &'static str,
+    /// Largest fixed-solution DD carrier-phase residual of the last validated search, in σ of the stochastic
+    /// model (`fix_validation` rule 2; NaN when no search reached the test).
+    pub fixed_residual_sigma: f64,
     /// Reference satellite per frequency.
     pub references: Vec<(FreqId, SatId)>,
     /// Residuals per pair.
@@ -140,6 +147,7 @@ impl EpochSolution {
             lom: f64::NAN,
             lom_critical: f64::NAN,
             fix_reason: "",
+            fixed_residual_sigma: f64::NAN,
             references: Vec::new(),
             residuals: Vec::with_capacity(64),
             rejected: 0,
@@ -180,6 +188,7 @@ pub struct Engine {
     last_time: Option<GpsTime>,
     multipath: Option<MultipathCorrector>,
     corrections_m: Vec<f64>,
+    confirmation: FixConfirmation,
     solution: EpochSolution,
 }
 
@@ -247,6 +256,7 @@ impl Engine {
             last_time: None,
             multipath,
             corrections_m: Vec::with_capacity(MAX_MEASUREMENTS),
+            confirmation: FixConfirmation::with_capacity(MAX_AMBIGUITIES),
             solution: EpochSolution::empty(GpsTime::EPOCH, EpochOutcome::NoSpp),
         })
     }
@@ -271,6 +281,11 @@ impl Engine {
         &self.dd
     }
 
+    /// The last LAMBDA search (the fixed set and integers when the epoch is fixed).
+    pub fn last_fix(&self) -> &rtkwave_kalman::FixOutput {
+        self.filter.last_fix()
+    }
+
     /// Processes one matched base/rover epoch pair. The returned solution is valid until the next call.
     pub fn process(&mut self, base: &ObsEpoch, rover: &ObsEpoch) -> &EpochSolution {
         let t = rover.time;
@@ -284,6 +299,7 @@ impl Engine {
         self.solution.lom = f64::NAN;
         self.solution.lom_critical = f64::NAN;
         self.solution.fix_reason = "";
+        self.solution.fixed_residual_sigma = f64::NAN;
         self.solution.nsat = 0;
         let outcome = self.process_inner(base, rover);
         self.solution.outcome = outcome;
@@ -541,34 +557,92 @@ impl Engine {
             }
         }
         self.solution.n_ambiguities = self.amb.len();
-        if self.amb.len() < 2 {
-            self.solution.fix_reason = "too few locked ambiguities";
-            return EpochOutcome::Float;
+        let outcome = self.search_and_validate(state);
+        if outcome != EpochOutcome::Fixed && self.solution.fix_reason != UNCONFIRMED {
+            self.confirmation.reset();
         }
-        let fix = match self.filter.resolve(state, &self.amb) {
-            Ok(f) => f,
-            Err(_) => {
-                self.solution.fix_reason = "lambda failed";
+        outcome
+    }
+
+    /// LAMBDA with the ratio test and the success-rate gate, then the validation rules of
+    /// [`crate::fix_validation`] (redundancy, fixed-solution residuals with exclusion and retry, confirmation).
+    fn search_and_validate(&mut self, state: &mut FilterState) -> EpochOutcome {
+        let acfg = self.cfg.ambiguity;
+        let mut exclusions = 0;
+        loop {
+            if self.amb.len() < 2 {
+                self.solution.fix_reason = "too few locked ambiguities";
                 return EpochOutcome::Float;
             }
-        };
-        self.solution.ratio = fix.ratio;
-        self.solution.success_rate = fix.bootstrap_success_rate;
-        if fix.status != FixStatus::Fixed {
-            self.solution.fix_reason = match fix.status {
-                FixStatus::TooFewAmbiguities => "too few ambiguities",
-                _ => "ratio test failed",
+            let fix = match self.filter.resolve(state, &self.amb) {
+                Ok(f) => f,
+                Err(_) => {
+                    self.solution.fix_reason = "lambda failed";
+                    return EpochOutcome::Float;
+                }
             };
-            return EpochOutcome::Float;
+            self.solution.ratio = fix.ratio;
+            self.solution.success_rate = fix.bootstrap_success_rate;
+            if fix.status != FixStatus::Fixed {
+                self.solution.fix_reason = match fix.status {
+                    FixStatus::TooFewAmbiguities => "too few ambiguities",
+                    _ => "ratio test failed",
+                };
+                return EpochOutcome::Float;
+            }
+            if fix.bootstrap_success_rate < acfg.min_success_rate {
+                self.solution.fix_reason = "ratio test passed but success rate too low";
+                return EpochOutcome::Float;
+            }
+            // Rule 1: the fixed carrier phases must be redundant beyond the position.
+            if fixed_redundancy(fix.ambiguities().len()) < i64::from(acfg.min_fix_redundancy) {
+                self.solution.fix_reason = "too few fixed ambiguities to validate the fix";
+                return EpochOutcome::Float;
+            }
+            // Rule 2: fixed-solution residuals (RTKLIB valpos), excluding the worst pair and searching again.
+            if acfg.fixed_residual_sigma > 0.0 {
+                let Some(prior) = self.snapshot.as_ref() else {
+                    self.solution.fix_reason = "no prior state for the residual test";
+                    return EpochOutcome::Float;
+                };
+                let (dd, rows) = (&self.dd, &self.used_rows);
+                let worst = max_normalized_fixed_residual(
+                    self.model.innovation(),
+                    self.model.h(),
+                    self.model.r(),
+                    prior.x(),
+                    fix.fixed_state(),
+                    |i| rows.get(i).is_some_and(|&k| dd.obs[k].kind == DdKind::Phase),
+                );
+                if let Some((z, row)) = worst {
+                    self.solution.fixed_residual_sigma = z;
+                    if z > acfg.fixed_residual_sigma {
+                        let o = &self.dd.obs[self.used_rows[row]];
+                        let key = ambiguity_key(o.pair.sat, o.pair.freq);
+                        let before = self.amb.len();
+                        self.amb.retain(|a| a.satellite != key);
+                        if self.amb.len() == before || exclusions >= acfg.max_residual_exclusions {
+                            self.solution.fix_reason = "fixed-solution residual test failed";
+                            return EpochOutcome::Float;
+                        }
+                        exclusions += 1;
+                        continue;
+                    }
+                }
+            }
+            break;
         }
-        if fix.bootstrap_success_rate < self.cfg.ambiguity.min_success_rate {
-            self.solution.fix_reason = "ratio test passed but success rate too low";
+        let fix = self.filter.last_fix();
+        // Rule 3: consistent integers over consecutive epochs.
+        let streak = self.confirmation.push(fix.ambiguities(), fix.fixed_ambiguities_cycles());
+        if streak < acfg.confirm_epochs {
+            self.solution.fix_reason = UNCONFIRMED;
             return EpochOutcome::Float;
         }
         self.solution.pos_m = Ecef::from(fix.fixed_position_m());
         self.solution.cov_ecef_m2 = fix.fixed_position_covariance_m2();
         self.solution.fix_reason = "ratio test passed";
-        if self.cfg.ambiguity.fix_and_hold && self.filter.hold(state).is_ok() {
+        if acfg.fix_and_hold && self.filter.hold(state).is_ok() {
             self.solution.fix_reason = "ratio test passed; held";
         }
         EpochOutcome::Fixed

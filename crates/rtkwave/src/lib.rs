@@ -13,6 +13,7 @@
 //! - [`engine`]: the epoch loop, [`engine::Engine`]: SPP seed → prediction → double differences → float update
 //!   (→ wavelet correction → re-run) → LAMBDA.
 //! - [`multipath`]: the WAV strategy's per-pair wavelet series across reference changes.
+//! - [`fix_validation`]: validation of an integer fix (phase redundancy, fixed-solution residuals, confirmation).
 //! - [`config`]: processing options (TOML + flags).
 //! - [`solve_summary`]: the run summary of `solve` (JSON keys are a contract).
 //! - [`pos`]: RTKLIB `.pos` solution format.
@@ -31,6 +32,7 @@ pub mod demo_cmd;
 pub mod diag;
 pub mod engine;
 pub mod error;
+pub mod fix_validation;
 pub mod multipath;
 pub mod output;
 pub mod plots;
