@@ -71,6 +71,8 @@ pub enum Style {
     Dashed,
     /// Dots.
     Dots,
+    /// Large hollow circles (a few reference points over a cloud of dots).
+    Marker,
 }
 
 /// One series of a panel.
@@ -444,8 +446,11 @@ pub fn track_figure(input: &PlotInput<'_>) -> Figure {
         series("WAV", WAVELET, Style::Dots, pts(input.wavelet)),
     ];
     if let Some(t) = input.truth {
-        let tp: Vec<(f64, f64)> = input.standard.iter().filter_map(|e| t.at(e.time)).map(|p| en(&p)).collect();
-        s.push(series("truth", REFERENCE, Style::Dots, tp));
+        let tp: Vec<(f64, f64)> = match t {
+            Truth::Static(p) => vec![en(p)],
+            Truth::Trajectory(_) => input.standard.iter().filter_map(|e| t.at(e.time)).map(|p| en(&p)).collect(),
+        };
+        s.push(series("truth", REFERENCE, Style::Marker, tp));
     }
     let panel = Panel {
         title: "horizontal track from the base".into(),
@@ -653,12 +658,14 @@ fn render<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Re
                         first = false;
                     }
                 }
-                Style::Dots => {
+                Style::Dots | Style::Marker => {
+                    let (r, filled) = if s.style == Style::Dots { (1, true) } else { (5, false) };
+                    let style = if filled { color.filled() } else { color.stroke_width(2) };
                     let anno = chart
-                        .draw_series(pts.iter().filter(|p| p.0.is_finite()).map(|&p| Circle::new(p, 1, color.filled())))
+                        .draw_series(pts.iter().filter(|p| p.0.is_finite()).map(|&p| Circle::new(p, r, style)))
                         .map_err(draw_err)?;
                     if k == 0 {
-                        anno.label(s.label.clone()).legend(move |(x, y)| Circle::new((x + 8, y), 3, color.filled()));
+                        anno.label(s.label.clone()).legend(move |(x, y)| Circle::new((x + 8, y), 3, style));
                         labelled = true;
                     }
                 }

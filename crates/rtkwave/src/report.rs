@@ -617,15 +617,14 @@ pub fn verdict(standard: &StrategyReport, wavelet: &StrategyReport, tables: &[Pa
                 wavelet.truth_errors.map(|x| x.rms_3d_m).unwrap_or(f64::NAN),
             );
             let word = if r < 0.99 {
-                "lowers"
+                "lowers the 3D RMS position error"
             } else if r > 1.01 {
-                "raises"
+                "raises the 3D RMS position error"
             } else {
-                "leaves unchanged"
+                "leaves the 3D RMS position error unchanged (within 1 %)"
             };
             format!(
-                "against the truth, WAV {word} the 3D RMS position error: {:.2} cm (Standard) -> {:.2} cm (WAV), \
-                 ratio {r:.3}",
+                "against the truth, WAV {word}: {:.2} cm (Standard) -> {:.2} cm (WAV), ratio {r:.3}",
                 a * 100.0,
                 b * 100.0
             )
@@ -713,10 +712,10 @@ impl std::fmt::Display for Comparison {
     /// The short comparison printed by `rtkwave compare`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "compare: Standard vs WAV")?;
-        writeln!(f, "  {:<28} {:>14} {:>14}", "", "Standard", "WAV")?;
+        writeln!(f, "  {:<28} {:>18} {:>18}", "", "Standard", "WAV")?;
         let (s, w) = (&self.standard, &self.wavelet);
         let row = |f: &mut std::fmt::Formatter<'_>, name: &str, a: String, b: String| {
-            writeln!(f, "  {name:<28} {a:>14} {b:>14}")
+            writeln!(f, "  {name:<28} {a:>18} {b:>18}")
         };
         row(f, "fixed epochs", format!("{}/{}", s.fixed_epochs, s.epochs), format!("{}/{}", w.fixed_epochs, w.epochs))?;
         let ttff = |x: Option<f64>| x.map(|t| format!("{t:.0} s")).unwrap_or_else(|| "never".into());
