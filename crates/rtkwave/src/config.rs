@@ -259,6 +259,14 @@ impl Config {
                 why: "must be >= 1",
             });
         }
+        let k = self.ambiguity.fixed_residual_sigma;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(ConfigError::Invalid {
+                name: "ambiguity.fixed_residual_sigma",
+                value: k.to_string(),
+                why: "must be >= 0 (0 disables the fixed-solution residual test)",
+            });
+        }
         if self.multipath.tau < 4 {
             return Err(ConfigError::Invalid {
                 name: "multipath.tau",
@@ -331,6 +339,12 @@ mod tests {
         assert_eq!(c.elev_mask_deg, 15.0);
         assert!(toml::from_str::<Config>("elev_mask = 10\n").is_err());
         let bad = Config { elev_mask_deg: 95.0, ..Config::default() };
+        assert!(bad.validate().is_err());
+        let c: Config = toml::from_str("[ambiguity]\nmin_fix_redundancy = 3\nconfirm_epochs = 4\n").unwrap();
+        assert_eq!((c.ambiguity.min_fix_redundancy, c.ambiguity.confirm_epochs), (3, 4));
+        assert_eq!(c.ambiguity.fixed_residual_sigma, 4.0);
+        let mut bad = Config::default();
+        bad.ambiguity.fixed_residual_sigma = -1.0;
         assert!(bad.validate().is_err());
     }
 }

@@ -14,8 +14,10 @@
 //! 6. WAV only: the residuals per pair go through the wavelet estimator; the estimated multipath is
 //!    subtracted from the DD observables and the update of step 5 is re-run from the snapshot taken before it
 //!    (the paper's §3 step 4);
-//! 7. LAMBDA on the DD ambiguities of satellites locked long enough and above the fix mask, ratio test; the
-//!    fixed solution by the conditional update, optionally held (fix-and-hold).
+//! 7. LAMBDA on the DD ambiguities of satellites locked long enough and above the fix mask, ratio test and
+//!    bootstrapped success rate, then the validation of [`crate::fix_validation`] (carrier-phase redundancy,
+//!    fixed-solution residuals with exclusion of the worst pair, confirmation); the fixed solution by the
+//!    conditional update, optionally held (fix-and-hold).
 //!
 //! Epochs where something is missing (no SPP, no common satellites, too few for a solution) give no solution
 //! and are counted by reason in [`EpochOutcome`]; the run goes on.

@@ -64,7 +64,7 @@ pub fn max_normalized_fixed_residual(
             }
         }
         let var = r[(i, i)];
-        if !(var > 0.0) || !v.is_finite() {
+        if var.is_nan() || var <= 0.0 || !v.is_finite() {
             return Some((f64::INFINITY, i));
         }
         let z = v.abs() / var.sqrt();
