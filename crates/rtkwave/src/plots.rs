@@ -198,6 +198,9 @@ fn chosen_pairs(counts: &BTreeMap<PairId, usize>) -> (Vec<PairId>, usize) {
     (pairs, total)
 }
 
+/// Consecutive (t, value) samples of one pair without a slip or gap.
+type Arc = Vec<(f64, f64)>;
+
 type SeriesMap = BTreeMap<(u8, DdKind), BTreeMap<PairId, Vec<(f64, f64)>>>;
 
 /// Per (band, kind), per pair: the points `(t, f(record))` of a run.
@@ -306,7 +309,7 @@ pub fn observation_figures(input: &PlotInput<'_>) -> Vec<Figure> {
     let truth = input.truth;
     let gap = input.gap_s();
     // Per (band, kind), per pair: arcs of (t, raw o − c).
-    let mut arcs: BTreeMap<(u8, DdKind), BTreeMap<PairId, Vec<Vec<(f64, f64)>>>> = BTreeMap::new();
+    let mut arcs: BTreeMap<(u8, DdKind), BTreeMap<PairId, Vec<Arc>>> = BTreeMap::new();
     for e in input.standard {
         let Some(at) = (match truth {
             Some(t) => t.at(e.time),
@@ -517,7 +520,10 @@ pub fn is_fixed(e: &EpochRecord) -> bool {
 
 /// Min/max per pixel column: keeps the drawn envelope of a long series (NaN breaks are kept).
 fn decimate(points: &[(f64, f64)], x_range: (f64, f64), width_px: usize) -> Vec<(f64, f64)> {
-    if points.len() <= 2 * width_px || width_px == 0 || !(x_range.1 > x_range.0) {
+    if points.len() <= 2 * width_px
+        || width_px == 0
+        || x_range.1.partial_cmp(&x_range.0) != Some(std::cmp::Ordering::Greater)
+    {
         return points.to_vec();
     }
     let bin = |x: f64| (((x - x_range.0) / (x_range.1 - x_range.0)) * width_px as f64) as i64;
