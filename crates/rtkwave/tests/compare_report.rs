@@ -51,6 +51,21 @@ fn check_truth_and_baseline(out: &Path, std_d: &[DiagEpoch], wav_d: &[DiagEpoch]
         let fixed = d.iter().filter(|e| e.outcome == "fixed").count();
         assert_eq!(s["fixed_epochs"].as_u64().unwrap() as usize, fixed, "{name} fixed epochs");
         check_lom(&cmp, name, d, JSONL_TOL);
+        // The solve summary's per-pair figures (the same definition, accumulated by the engine's summary).
+        let mine = pair_stats(d);
+        let pairs = cmp["summaries"][k]["pairs"].as_array().unwrap();
+        assert_eq!(pairs.len(), mine.len(), "{name}: pairs in the summary");
+        for p in pairs {
+            let key = (
+                p["freq"].as_str().unwrap().to_string(),
+                p["observable"].as_str().unwrap().to_string(),
+                p["pair"].as_str().unwrap().to_string(),
+            );
+            let m = mine.get(&key).unwrap_or_else(|| panic!("{key:?} not in the diagnostics"));
+            assert_eq!(p["epochs"].as_u64().unwrap() as usize, m.0);
+            close(p["rms_m"].as_f64().unwrap(), m.1, JSONL_TOL, &format!("{name} summary {key:?} RMS"));
+            close(p["max_m"].as_f64().unwrap(), m.2, JSONL_TOL, &format!("{name} summary {key:?} max"));
+        }
     }
     let ratio = cmp["verdict"]["truth_3d_rms_ratio"].as_f64().unwrap();
     let (a, b) = (truth_figures(std_d, |_| Some(truth)).3, truth_figures(wav_d, |_| Some(truth)).3);
@@ -200,5 +215,52 @@ fn upc_with_injected_multipath_report_is_recomputed_from_the_diagnostics() {
         100.0 * r.comparison.standard.truth_errors.unwrap().rms_3d_m,
         100.0 * r.comparison.wavelet.truth_errors.unwrap().rms_3d_m
     );
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn matrtklib_l1l2_report_is_recomputed_from_the_jsonl_diagnostics_and_the_truth() {
+    let Some(data) = data_dir() else { return };
+    let d = data.join("matrtklib-static-2024");
+    let out = scratch("mat-jsonl");
+    let line: Vec<String> = [
+        "--rover",
+        &d.join("rover.obs").display().to_string(),
+        "--base",
+        &d.join("base.obs").display().to_string(),
+        "--nav",
+        &d.join("base.nav").display().to_string(),
+        &format!("--base-pos={}", xyz(MAT_BASE)),
+        &format!("--truth={}", xyz(MAT_ROVER)),
+        "--freq",
+        "l1l2",
+        "--diag",
+        "jsonl",
+        "--plots",
+        "svg",
+        "--out-dir",
+        &out.display().to_string(),
+    ]
+    .map(String::from)
+    .to_vec();
+    run(&compare_args(&line));
+    let std_d = parse_jsonl(&std::fs::read_to_string(out.join("standard.diag.jsonl")).unwrap());
+    let wav_d = parse_jsonl(&std::fs::read_to_string(out.join("wavelet.diag.jsonl")).unwrap());
+    assert_eq!(std_d.len(), 301);
+    check_tables_against_diag(&out, &std_d, &wav_d, JSONL_TOL);
+    check_truth_and_baseline(&out, &std_d, &wav_d, MAT_ROVER, MAT_BASE);
+    // Four tables: PR and CP on L1 and L2, Table 2 before Table 3.
+    let t = read_json(&out.join("tables.json"));
+    let names: Vec<String> = t["tables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| format!("{} {} {}", x["table"], x["freq"].as_str().unwrap(), x["observable"].as_str().unwrap()))
+        .collect();
+    assert_eq!(names, ["2 L1 PR", "2 L2 PR", "3 L1 CP", "3 L2 CP"]);
+    for stem in ["residuals_L2_CP", "observations_L2_PR", "lom", "track"] {
+        assert!(out.join(format!("{stem}.svg")).is_file(), "{stem}.svg");
+        assert!(!out.join(format!("{stem}.png")).exists(), "--plots svg wrote {stem}.png");
+    }
     std::fs::remove_dir_all(&out).ok();
 }
