@@ -31,10 +31,14 @@ fn main() -> ExitCode {
         Command::Compare(args) => {
             rtkwave::compare_cmd::run(args, |n| rtkwave::progress::Progress::stderr_if_terminal(n, "compare")).map(
                 |run| {
-                    let mut warnings = run.standard.result.summary.warnings.clone();
-                    warnings.extend(run.wavelet.result.summary.warnings.iter().cloned());
-                    warnings.dedup();
-                    for w in &warnings {
+                    // Both runs read the same files: print each warning once.
+                    let mut warnings: Vec<&String> = Vec::new();
+                    for w in run.standard.result.summary.warnings.iter().chain(&run.wavelet.result.summary.warnings) {
+                        if !warnings.contains(&w) {
+                            warnings.push(w);
+                        }
+                    }
+                    for w in warnings {
                         eprintln!("rtkwave: warning: {w}");
                     }
                     print!("{}", run.comparison);
