@@ -16,6 +16,10 @@ use rtkwave_wavelet::{
     ThresholdScope, Wavelet, WaveletError,
 };
 
+/// Series preallocated by [`MultipathCorrector::new`] (code and phase on two frequencies for 16 satellites),
+/// so that a series appearing mid-session allocates nothing; more are allocated on demand.
+pub const PREALLOCATED_SERIES: usize = 64;
+
 /// Identity of one DD series: the non-reference satellite, its frequency and the observable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SeriesKey {
@@ -43,6 +47,8 @@ pub struct MultipathCorrector {
     config: EstimatorConfig,
     window: usize,
     series: Vec<Series>,
+    /// Series dropped earlier, kept for reuse so that a new series allocates nothing in steady state.
+    spare: Vec<Series>,
     epoch: u64,
     scratch: Vec<(u64, f64)>,
 }
@@ -85,11 +91,20 @@ impl MultipathCorrector {
     /// Estimators configured from the options (checked here, once).
     pub fn new(cfg: &MultipathConfig) -> Result<Self, WaveletError> {
         let config = estimator_config(cfg)?;
-        SlidingEstimator::new(config.clone())?;
+        let estimator = SlidingEstimator::new(config.clone())?;
+        let spare = (0..PREALLOCATED_SERIES)
+            .map(|_| Series {
+                key: SeriesKey { sat: SatId::gps(0), freq: FreqId::GPS_L1, kind: DdKind::Phase },
+                estimator: estimator.clone(),
+                history: Vec::with_capacity(2 * config.window + 1),
+                last_epoch: 0,
+            })
+            .collect();
         Ok(MultipathCorrector {
             window: config.window,
             config,
-            series: Vec::with_capacity(64),
+            series: Vec::with_capacity(PREALLOCATED_SERIES),
+            spare,
             epoch: 0,
             scratch: Vec::with_capacity(256),
         })
@@ -111,7 +126,7 @@ impl MultipathCorrector {
         let Some(pivot) = self.series.iter().position(|s| s.key.sat == new && s.key.freq == freq && s.key.kind == kind)
         else {
             // The new reference had no series: nothing to re-express against; restart the group.
-            self.series.retain(|s| !(s.key.freq == freq && s.key.kind == kind));
+            self.recycle(|s| !(s.key.freq == freq && s.key.kind == kind));
             return;
         };
         self.scratch.clear();
@@ -151,13 +166,22 @@ impl MultipathCorrector {
         let idx = match self.series.iter().position(|s| s.key == key) {
             Some(i) => i,
             None => {
-                let Ok(estimator) = SlidingEstimator::new(self.config.clone()) else { return 0.0 };
-                self.series.push(Series {
-                    key,
-                    estimator,
-                    history: Vec::with_capacity(2 * self.window + 1),
-                    last_epoch: epoch,
-                });
+                if let Some(mut s) = self.spare.pop() {
+                    // A reset estimator is a new one (`SlidingEstimator::reset`); the buffers are reused.
+                    s.key = key;
+                    s.estimator.reset();
+                    s.history.clear();
+                    s.last_epoch = epoch;
+                    self.series.push(s);
+                } else {
+                    let Ok(estimator) = SlidingEstimator::new(self.config.clone()) else { return 0.0 };
+                    self.series.push(Series {
+                        key,
+                        estimator,
+                        history: Vec::with_capacity(2 * self.window + 1),
+                        last_epoch: epoch,
+                    });
+                }
                 self.series.len() - 1
             }
         };
@@ -179,6 +203,18 @@ impl MultipathCorrector {
     pub fn end_epoch(&mut self) {
         let epoch = self.epoch;
         let keep = self.window as u64;
-        self.series.retain(|s| s.last_epoch + keep >= epoch);
+        self.recycle(|s| s.last_epoch + keep >= epoch);
+    }
+
+    /// `retain(keep)` on the series, moving the dropped ones to the spare pool (order of the rest kept).
+    fn recycle(&mut self, keep: impl Fn(&Series) -> bool) {
+        let mut i = 0;
+        while i < self.series.len() {
+            if keep(&self.series[i]) {
+                i += 1;
+            } else {
+                self.spare.push(self.series.remove(i));
+            }
+        }
     }
 }
