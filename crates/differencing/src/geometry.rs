@@ -66,7 +66,8 @@ impl SatGeometry {
 /// Rotates an Earth-fixed position by the Earth's rotation during `tau_s` (IS-GPS-200 §20.3.3.4.3.4):
 /// the position in the frame of the later (reception) epoch.
 pub fn earth_rotation(pos_m: &Ecef, tau_s: f64) -> Ecef {
-    let (s, c) = (EARTH_ROTATION_RAD_S * tau_s).sin_cos();
+    // Taylor polynomials for the tiny angle (≈ 5·10⁻⁶ rad), within an ulp of libm's sin_cos and far cheaper.
+    let (s, c) = rtkwave_orbit::emission::small_angle_sin_cos(EARTH_ROTATION_RAD_S * tau_s);
     Vector3::new(c * pos_m.x + s * pos_m.y, -s * pos_m.x + c * pos_m.y, pos_m.z)
 }
 
@@ -100,8 +101,8 @@ impl ReceiverFrame {
             return None;
         }
         let t0 = t_tag.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
-        let s0 = source.state_selected(sat, t0, t_select)?;
-        let t_tx = t0.add_s(-s0.clock_bias_s);
+        let clock0_s = source.clock_selected(sat, t0, t_select)?;
+        let t_tx = t0.add_s(-clock0_s);
         let st = source.state_selected(sat, t_tx, t_select)?;
         let mut rot = st.pos_m;
         let mut range = (rot - self.pos_m).norm();

@@ -26,6 +26,13 @@ pub trait SatelliteSource {
         let _ = t_select;
         self.state_at(sat, t_emission)
     }
+
+    /// The satellite clock bias alone of [`SatelliteSource::state_selected`], s (the first pass of the
+    /// emission time needs nothing else). The default evaluates the whole state; a source that can evaluate
+    /// its clock alone overrides it with the same value for less work.
+    fn clock_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<f64> {
+        self.state_selected(sat, t_emission, t_select).map(|s| s.clock_bias_s)
+    }
 }
 
 impl<F> SatelliteSource for F
@@ -47,5 +54,11 @@ impl SatelliteSource for EphemerisStore {
 
     fn state_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<SatState> {
         rtkwave_orbit::broadcast::sat_state(self.select(sat, t_select).ok()?, t_emission).ok()
+    }
+
+    /// IS-GPS-200 §20.3.3.3.3.1 alone (Kepler's equation for the relativistic term, no orbit): the very value
+    /// `sat_state` returns as `clock_bias_s` (same function, `broadcast::clock_at`).
+    fn clock_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<f64> {
+        rtkwave_orbit::broadcast::clock_at(self.select(sat, t_select).ok()?, t_emission).ok().map(|(bias, _)| bias)
     }
 }

@@ -33,8 +33,9 @@ pub fn eccentric_anomaly(mean_anomaly_rad: f64, e: f64) -> Option<f64> {
     let mean_anomaly_rad = (mean_anomaly_rad + PI).rem_euclid(TAU) - PI;
     let mut ek = if e > 0.8 { PI.copysign(mean_anomaly_rad) } else { mean_anomaly_rad };
     for _ in 0..KEPLER_MAX_ITER {
-        let f = ek - e * ek.sin() - mean_anomaly_rad;
-        let step = f / (1.0 - e * ek.cos());
+        let (sin_ek, cos_ek) = ek.sin_cos();
+        let f = ek - e * sin_ek - mean_anomaly_rad;
+        let step = f / (1.0 - e * cos_ek);
         ek -= step;
         if step.abs() < KEPLER_TOL_RAD {
             return Some(ek);

@@ -59,8 +59,28 @@ impl EphemerisStore {
 /// Rotates an ECEF vector given in the frame of the emission instant into the frame `tau_s` seconds later
 /// (the reception instant): R_z(ω_E τ)·v.
 pub fn rotate_earth(v: &Ecef, tau_s: f64) -> Ecef {
-    let (s, c) = (EARTH_ROTATION_RAD_S * tau_s).sin_cos();
+    let (s, c) = small_angle_sin_cos(EARTH_ROTATION_RAD_S * tau_s);
     Ecef::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z)
+}
+
+/// Below this angle, rad, [`small_angle_sin_cos`] uses its Taylor polynomials (a GNSS flight time turns the
+/// Earth by ≈ 5·10⁻⁶ rad; 10⁻³ rad is ≈ 14 s of rotation).
+pub const SMALL_ANGLE_RAD: f64 = 1e-3;
+
+/// `(sin θ, cos θ)`, by the Taylor polynomials θ − θ³/6 + θ⁵/120 and 1 − θ²/2 + θ⁴/24 − θ⁶/720 for
+/// |θ| < [`SMALL_ANGLE_RAD`], where the first omitted terms (θ⁷/5040 < 2·10⁻²⁵, θ⁸/40320 < 2.5·10⁻²⁹) are far
+/// below the f64 resolution, so the result is within an ulp of the correctly rounded value; `sin_cos`
+/// otherwise. The libm call was most of the cost of the Sagnac iteration (docs/PERFORMANCE.md).
+#[inline]
+pub fn small_angle_sin_cos(theta_rad: f64) -> (f64, f64) {
+    if theta_rad.abs() < SMALL_ANGLE_RAD {
+        let t2 = theta_rad * theta_rad;
+        let s = theta_rad * (1.0 - t2 / 6.0 * (1.0 - t2 / 20.0));
+        let c = 1.0 - t2 / 2.0 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0));
+        (s, c)
+    } else {
+        theta_rad.sin_cos()
+    }
 }
 
 /// Geometric range, m, from the satellite (ECEF position at emission) to the receiver (ECEF at reception), with
@@ -96,6 +116,26 @@ mod tests {
         assert!((t_sv_minus_rx + p / SPEED_OF_LIGHT_M_S).abs() < 1.01e-9, "{}", t_sv_minus_rx + p / SPEED_OF_LIGHT_M_S);
         assert!(emission_time(&eph, t_rx, f64::NAN).is_err());
         assert!(emission_time(&eph, t_rx, 10.0).is_err());
+    }
+
+    #[test]
+    fn small_angle_sin_cos_is_within_an_ulp_of_libm() {
+        // Flight times of 0.06–0.2 s (GNSS) and a sweep up to the threshold, both signs.
+        let ulp = |x: f64| f64::EPSILON * x.abs().max(f64::MIN_POSITIVE);
+        for k in 0..20_000 {
+            let theta = (k as f64 / 20_000.0) * SMALL_ANGLE_RAD * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let (s, c) = small_angle_sin_cos(theta);
+            let (s0, c0) = theta.sin_cos();
+            assert!((s - s0).abs() <= ulp(s0), "sin({theta:e}): {s:e} vs {s0:e}");
+            assert!((c - c0).abs() <= ulp(c0), "cos({theta:e}): {c:e} vs {c0:e}");
+        }
+        for tau in [0.06, 0.07, 0.0871, 0.2] {
+            let theta = EARTH_ROTATION_RAD_S * tau;
+            let ((s, c), (s0, c0)) = (small_angle_sin_cos(theta), theta.sin_cos());
+            assert!((s - s0).abs() <= ulp(s0) && (c - c0).abs() <= ulp(c0));
+        }
+        // Beyond the threshold it is libm itself.
+        assert_eq!(small_angle_sin_cos(0.5), 0.5f64.sin_cos());
     }
 
     #[test]

@@ -19,7 +19,7 @@ use crate::group_delay::{clock_bias_for_s, ClockSignal, GAMMA_L1_L2};
 use crate::{dop, iono, tropo, Dops, EphemerisStore, OrbitError};
 use nalgebra::{Matrix4, Vector4};
 use rtkwave_core::constants::SPEED_OF_LIGHT_M_S;
-use rtkwave_core::coords::{azimuth_elevation, ecef_vector_to_enu};
+use rtkwave_core::coords::{ecef_to_enu_rotation, ecef_vector_to_enu};
 use rtkwave_core::{Constellation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId, SatObs};
 
 /// Most satellites one epoch can use; further ones are ignored (counted in [`SkipCounts::over_capacity`]).
@@ -350,6 +350,8 @@ impl SppSolver {
         let rx = Ecef::new(x[0], x[1], x[2]);
         let on_earth = rx.norm() > NEAR_SURFACE_M;
         let geo = Geodetic::from_ecef(&rx);
+        // The local frame once per iteration (what `coords::azimuth_elevation` would recompute per satellite).
+        let enu_rot = ecef_to_enu_rotation(&geo);
         let mut normal = Matrix4::<f64>::zeros();
         let mut rhs = Vector4::<f64>::zeros();
         let mut n_used = 0usize;
@@ -363,7 +365,7 @@ impl SppSolver {
             let (mut az, mut el, mut iono_m, mut tropo_m, mut weight) =
                 (0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 1.0);
             if on_earth {
-                (az, el) = azimuth_elevation(&rx, &sat_rot);
+                (az, el) = azimuth_elevation_in(&enu_rot, &(sat_rot - rx));
                 if el < cfg.elevation_mask_rad {
                     below += 1;
                     continue;
@@ -390,6 +392,19 @@ impl SppSolver {
     }
 }
 
+/// Azimuth (from north, clockwise, in [0, 2π)) and elevation, rad, of the line of sight `los` (ECEF, any
+/// length) in the local frame `enu_rot` (`coords::ecef_to_enu_rotation` at the receiver): the arithmetic of
+/// `rtkwave_core::coords::azimuth_elevation` with the frame computed once.
+fn azimuth_elevation_in(enu_rot: &nalgebra::Matrix3<f64>, los: &Ecef) -> (f64, f64) {
+    let enu = enu_rot * los;
+    let horiz = (enu.x * enu.x + enu.y * enu.y).sqrt();
+    let mut az = enu.x.atan2(enu.y);
+    if az < 0.0 {
+        az += 2.0 * std::f64::consts::PI;
+    }
+    (az, enu.z.atan2(horiz))
+}
+
 /// Error of a solution against a known position, in the local frame of the truth: (east, north, up), m.
 pub fn enu_error_m(solution_m: &Ecef, truth_m: &Ecef) -> Ecef {
     ecef_vector_to_enu(&(solution_m - truth_m), &Geodetic::from_ecef(truth_m))
@@ -399,6 +414,7 @@ pub fn enu_error_m(solution_m: &Ecef, truth_m: &Ecef) -> Ecef {
 mod tests {
     use super::*;
     use crate::test_support::g06_0400;
+    use rtkwave_core::coords::azimuth_elevation;
     use rtkwave_core::{EpochFlag, GpsEphemeris, ObsCode, ObsValue};
 
     const UPC1: [f64; 3] = [4789013.0077, 176610.1555, 4195034.8091];
