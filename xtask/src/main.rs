@@ -6,6 +6,7 @@
 //! - `cargo xtask bench [--quick]`: runs the criterion benches of every layer and whole-process runs, and writes
 //!   docs/PERFORMANCE.md.
 
+mod bench;
 mod validate;
 mod validate_sim;
 
@@ -16,9 +17,10 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("validate") => validate::run(&args[1..]),
+        Some("bench") => bench::run(&args[1..]),
         _ => {
             eprintln!(
-                "usage: cargo xtask validate [--quick] [--seeds N] [--data DIR]\n       cargo xtask bench [--quick]"
+                "usage: cargo xtask validate [--quick] [--seeds N] [--data DIR]\n       cargo xtask bench [--quick] [--skip-criterion] [--runs N] [--data DIR]"
             );
             return ExitCode::from(2);
         }

@@ -30,6 +30,8 @@ pub enum Command {
     Demo(crate::demo_cmd::DemoArgs),
     /// Standard and WAV on the same data: the paper's Tables 2 and 3, LOM, baseline length, truth errors, plots.
     Compare(Box<crate::compare_cmd::CompareArgs>),
+    /// Many baselines from a TOML manifest, in parallel (rayon): one summary per baseline and a combined table.
+    Batch(crate::batch_cmd::BatchArgs),
 }
 
 /// Code combination on the command line.

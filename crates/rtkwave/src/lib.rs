@@ -20,11 +20,13 @@
 //! - [`diag`]: per-epoch diagnostics (CSV or JSON lines).
 //! - [`truth`]: static or trajectory truth for error statistics.
 //! - [`compare_cmd`]: `rtkwave compare`, Standard and WAV on the same data side by side.
+//! - [`batch_cmd`]: `rtkwave batch`, many baselines of a TOML manifest in parallel (rayon), one combined table.
 //! - [`report`]: the comparison report: the paper's Tables 2 and 3, LOM, baseline length, TTFF, truth errors.
 //! - [`plots`]: the comparison figures (plotters, PNG and SVG, bundled font).
 //! - [`progress`]: a progress bar on stderr when it is a terminal.
 //! - [`error`]: [`Error`], wrapping the layers' errors into one line each.
 
+pub mod batch_cmd;
 pub mod cli;
 pub mod compare_cmd;
 pub mod config;

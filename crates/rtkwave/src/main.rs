@@ -46,6 +46,13 @@ fn main() -> ExitCode {
                 },
             )
         }
+        Command::Batch(args) => rtkwave::batch_cmd::run(args).and_then(|run| {
+            print!("{}", run.table());
+            match run.failures() {
+                0 => Ok(()),
+                n => Err(rtkwave::Error::Argument(format!("{n} of {} baselines failed", run.results.len()))),
+            }
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,416 @@
+//! `rtkwave batch MANIFEST.toml`: many baselines (each a rover, a base, a navigation file and options)
+//! processed in parallel with rayon, one `rtkwave solve` run per baseline, and one combined table.
+//!
+//! Manifest (TOML; relative paths are relative to the manifest's directory):
+//!
+//! ```toml
+//! [defaults]                 # optional: options every baseline starts from
+//! freq = "l1l2"
+//! multipath = "wavelet"
+//!
+//! [[baseline]]
+//! name = "upc"               # names the outputs <out-dir>/<name>.pos and <name>.json (unique)
+//! rover = "UPC20770.11o.gz"
+//! base = "UPC10770.11o.gz"
+//! nav = "brdc0770.11n"
+//! base_pos = [4789013.0077, 176610.1555, 4195034.8091]   # or base_pos_llh = [lat, lon, h], or base_pos_header = true
+//! truth = [4789031.3284, 176583.3954, 4195015.1071]      # optional; or truth_csv = "truth.csv"
+//! mode = "kinematic"         # optional: static, kinematic, constant-velocity
+//! freq = "l1"                # optional: l1, l1l2
+//! multipath = "none"         # optional: none, wavelet
+//! config = "options.toml"    # optional: a `solve --config` file
+//! elev_mask = 15.0           # optional, degrees; also ratio, fix_and_hold, tau, wavelet, baseline_length
+//! ```
+//!
+//! Each baseline becomes the command line of `rtkwave solve` and goes through the same parser and checks, so a
+//! baseline behaves exactly as the single run would. The threads are rayon's global pool
+//! (`RAYON_NUM_THREADS`, default one per core) or `--threads N`. A failing baseline does not stop the others:
+//! it is reported in its row of the table and the command fails at the end.
+
+use crate::cli::{Cli, Command};
+use crate::output::write_atomic;
+use crate::solve_summary::SolveSummary;
+use crate::Error;
+use clap::{Args, Parser};
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `rtkwave batch`.
+#[derive(Debug, Clone, Args)]
+pub struct BatchArgs {
+    /// The manifest (module docs of `rtkwave::batch_cmd` give the format).
+    #[arg(value_name = "MANIFEST.toml")]
+    pub manifest: PathBuf,
+    /// Directory of the outputs (<name>.pos, <name>.json, batch-summary.json); default: the manifest's directory.
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    /// Worker threads (default: rayon's, i.e. RAYON_NUM_THREADS or one per core).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+/// Options of one baseline (every field optional in `[defaults]`).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaselineSpec {
+    /// Name of the baseline and of its output files.
+    pub name: Option<String>,
+    /// Rover observation file.
+    pub rover: Option<PathBuf>,
+    /// Base observation file.
+    pub base: Option<PathBuf>,
+    /// Navigation file.
+    pub nav: Option<PathBuf>,
+    /// Base position, ECEF m.
+    pub base_pos: Option<[f64; 3]>,
+    /// Base position, geodetic (deg, deg, m).
+    pub base_pos_llh: Option<[f64; 3]>,
+    /// Base position from the base file's header.
+    pub base_pos_header: Option<bool>,
+    /// Static rover truth, ECEF m.
+    pub truth: Option<[f64; 3]>,
+    /// Rover truth trajectory CSV.
+    pub truth_csv: Option<PathBuf>,
+    /// Known baseline length, m.
+    pub baseline_length: Option<f64>,
+    /// `static`, `kinematic` or `constant-velocity`.
+    pub mode: Option<String>,
+    /// `l1` or `l1l2`.
+    pub freq: Option<String>,
+    /// `none` or `wavelet`.
+    pub multipath: Option<String>,
+    /// Options file (`solve --config`).
+    pub config: Option<PathBuf>,
+    /// Elevation mask, degrees.
+    pub elev_mask: Option<f64>,
+    /// Ratio-test threshold.
+    pub ratio: Option<f64>,
+    /// Fix-and-hold.
+    pub fix_and_hold: Option<bool>,
+    /// Wavelet name.
+    pub wavelet: Option<String>,
+    /// Wavelet window τ, epochs.
+    pub tau: Option<usize>,
+}
+
+/// The manifest file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Options applied to every baseline before its own.
+    #[serde(default)]
+    pub defaults: BaselineSpec,
+    /// The baselines.
+    #[serde(default, rename = "baseline")]
+    pub baselines: Vec<BaselineSpec>,
+}
+
+macro_rules! merge {
+    ($own:expr, $defaults:expr, $($field:ident),*) => {
+        BaselineSpec { $($field: $own.$field.clone().or_else(|| $defaults.$field.clone()),)* }
+    };
+}
+
+impl BaselineSpec {
+    /// `self` with the unset fields taken from `defaults`.
+    fn over(&self, defaults: &BaselineSpec) -> BaselineSpec {
+        merge!(
+            self,
+            defaults,
+            name,
+            rover,
+            base,
+            nav,
+            base_pos,
+            base_pos_llh,
+            base_pos_header,
+            truth,
+            truth_csv,
+            baseline_length,
+            mode,
+            freq,
+            multipath,
+            config,
+            elev_mask,
+            ratio,
+            fix_and_hold,
+            wavelet,
+            tau
+        )
+    }
+
+    /// The `rtkwave solve` command line of this baseline; `dir` resolves relative paths.
+    fn solve_command_line(&self, name: &str, dir: &Path, out_dir: &Path) -> Result<Vec<String>, String> {
+        let path = |p: &PathBuf| if p.is_absolute() { p.clone() } else { dir.join(p) };
+        let required = |v: &Option<PathBuf>, what: &str| {
+            v.as_ref().map(|p| path(p).to_string_lossy().into_owned()).ok_or(format!("baseline {name:?}: no {what}"))
+        };
+        let xyz = |v: [f64; 3]| format!("{},{},{}", v[0], v[1], v[2]);
+        let mut a: Vec<String> = vec!["rtkwave".into(), "solve".into()];
+        for (flag, v) in [("--rover", &self.rover), ("--base", &self.base), ("--nav", &self.nav)] {
+            a.extend([flag.to_string(), required(v, &flag[2..])?]);
+        }
+        if let Some(p) = self.base_pos {
+            a.extend(["--base-pos".into(), xyz(p)]);
+        }
+        if let Some(p) = self.base_pos_llh {
+            a.extend(["--base-pos-llh".into(), xyz(p)]);
+        }
+        if self.base_pos_header == Some(true) {
+            a.push("--base-pos-header".into());
+        }
+        if let Some(p) = self.truth {
+            a.extend(["--truth".into(), xyz(p)]);
+        }
+        if let Some(p) = &self.truth_csv {
+            a.extend(["--truth-csv".into(), path(p).to_string_lossy().into_owned()]);
+        }
+        if let Some(p) = &self.config {
+            a.extend(["--config".into(), path(p).to_string_lossy().into_owned()]);
+        }
+        for (flag, v) in [("--mode", &self.mode), ("--freq", &self.freq), ("--multipath", &self.multipath)] {
+            if let Some(v) = v {
+                a.extend([flag.to_string(), v.clone()]);
+            }
+        }
+        if let Some(w) = &self.wavelet {
+            a.extend(["--wavelet".into(), w.clone()]);
+        }
+        for (flag, v) in
+            [("--elev-mask", self.elev_mask), ("--ratio", self.ratio), ("--baseline-length", self.baseline_length)]
+        {
+            if let Some(v) = v {
+                a.extend([flag.to_string(), v.to_string()]);
+            }
+        }
+        if let Some(t) = self.tau {
+            a.extend(["--tau".into(), t.to_string()]);
+        }
+        if self.fix_and_hold == Some(true) {
+            a.push("--fix-and-hold".into());
+        }
+        let out = |ext: &str| out_dir.join(format!("{name}.{ext}")).to_string_lossy().into_owned();
+        a.extend(["--out".into(), out("pos"), "--summary".into(), out("json")]);
+        Ok(a)
+    }
+}
+
+/// The outcome of one baseline.
+#[derive(Debug, Clone)]
+pub struct BaselineResult {
+    /// Baseline name.
+    pub name: String,
+    /// The run's summary, or why it failed.
+    pub summary: Result<SolveSummary, String>,
+    /// Wall time of this baseline on its worker, s.
+    pub wall_s: f64,
+}
+
+/// A finished batch.
+#[derive(Debug, Clone)]
+pub struct BatchRun {
+    /// Per baseline, in manifest order.
+    pub results: Vec<BaselineResult>,
+    /// Wall time of the whole batch, s.
+    pub wall_s: f64,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Where the outputs went.
+    pub out_dir: PathBuf,
+}
+
+impl BatchRun {
+    /// Baselines that failed.
+    pub fn failures(&self) -> usize {
+        self.results.iter().filter(|r| r.summary.is_err()).count()
+    }
+
+    /// The combined table (one row per baseline).
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "batch: {} baselines on {} threads in {:.2} s ({} failed)",
+            self.results.len(),
+            self.threads,
+            self.wall_s,
+            self.failures()
+        );
+        let _ = writeln!(
+            s,
+            "  {:<24} {:>8} {:>6} {:>6} {:>6} {:>9} {:>10} {:>10} {:>6}",
+            "baseline", "strategy", "epochs", "fix %", "TTFF s", "3D RMS cm", "fixed h cm", "fixed v cm", "time s"
+        );
+        let cm = |v: Option<f64>| v.map(|v| format!("{:.2}", 100.0 * v)).unwrap_or_else(|| "-".into());
+        for r in &self.results {
+            match &r.summary {
+                Ok(m) => {
+                    let _ = writeln!(
+                        s,
+                        "  {:<24} {:>8} {:>6} {:>6.1} {:>6} {:>9} {:>10} {:>10} {:>6.2}",
+                        r.name,
+                        m.strategy,
+                        m.epochs,
+                        100.0 * m.fix_rate,
+                        m.ttff_s.map(|t| format!("{t:.0}")).unwrap_or_else(|| "-".into()),
+                        cm(m.error_3d_rms_m),
+                        cm(m.fixed.error_h_rms_m),
+                        cm(m.fixed.error_v_rms_m),
+                        r.wall_s
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(s, "  {:<24} FAILED: {e}", r.name);
+                }
+            }
+        }
+        s
+    }
+
+    /// The combined summary as JSON: `{threads, wall_s, baselines: [{name, wall_s, summary | error}]}`.
+    pub fn to_json(&self) -> String {
+        let rows: Vec<serde_json::Value> = self
+            .results
+            .iter()
+            .map(|r| match &r.summary {
+                Ok(m) => serde_json::json!({ "name": r.name, "wall_s": r.wall_s, "summary": m }),
+                Err(e) => serde_json::json!({ "name": r.name, "wall_s": r.wall_s, "error": e }),
+            })
+            .collect();
+        let v = serde_json::json!({ "threads": self.threads, "wall_s": self.wall_s, "baselines": rows });
+        serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
+    }
+}
+
+/// Reads and checks a manifest: at least one baseline, unique names (default `baseline-<k>`).
+pub fn load_manifest(path: &Path) -> Result<Vec<(String, BaselineSpec)>, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Argument(format!("{}: {e}", path.display())))?;
+    let m: Manifest =
+        toml::from_str(&text).map_err(|e| Error::Argument(format!("{}: not a batch manifest: {e}", path.display())))?;
+    if m.baselines.is_empty() {
+        return Err(Error::Argument(format!("{}: no [[baseline]] entries", path.display())));
+    }
+    let mut names = BTreeSet::new();
+    let mut out = Vec::with_capacity(m.baselines.len());
+    for (k, b) in m.baselines.iter().enumerate() {
+        let spec = b.over(&m.defaults);
+        let name = b.name.clone().unwrap_or_else(|| format!("baseline-{}", k + 1));
+        if name.is_empty() || name.contains(['/', '\\']) {
+            return Err(Error::Argument(format!("{}: baseline name {name:?} cannot name a file", path.display())));
+        }
+        if !names.insert(name.clone()) {
+            return Err(Error::Argument(format!("{}: baseline name {name:?} is used twice", path.display())));
+        }
+        out.push((name, spec));
+    }
+    Ok(out)
+}
+
+fn solve_one(name: &str, spec: &BaselineSpec, dir: &Path, out_dir: &Path) -> Result<SolveSummary, String> {
+    let argv = spec.solve_command_line(name, dir, out_dir)?;
+    let cli = Cli::try_parse_from(&argv).map_err(|e| format!("baseline {name:?}: {}", e.to_string().trim()))?;
+    let Command::Solve(args) = cli.command else { return Err(format!("baseline {name:?}: not a solve")) };
+    crate::solve_cmd::run(&args).map_err(|e| e.to_string())
+}
+
+/// Runs `rtkwave batch` (module docs): every baseline in parallel, then `batch-summary.json` in the output
+/// directory.
+pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
+    let baselines = load_manifest(&args.manifest)?;
+    let dir = args.manifest.parent().map(Path::to_path_buf).unwrap_or_default();
+    let out_dir = args.out_dir.clone().unwrap_or_else(|| dir.clone());
+    std::fs::create_dir_all(&out_dir).map_err(|e| Error::Argument(format!("{}: {e}", out_dir.display())))?;
+    let work = || -> Vec<BaselineResult> {
+        baselines
+            .par_iter()
+            .map(|(name, spec)| {
+                let t0 = Instant::now();
+                let summary = solve_one(name, spec, &dir, &out_dir);
+                BaselineResult { name: name.clone(), summary, wall_s: t0.elapsed().as_secs_f64() }
+            })
+            .collect()
+    };
+    let t0 = Instant::now();
+    let (results, threads) = match args.threads {
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n.max(1))
+                .build()
+                .map_err(|e| Error::Argument(format!("--threads {n}: {e}")))?;
+            (pool.install(work), n.max(1))
+        }
+        None => (work(), rayon::current_num_threads()),
+    };
+    let run = BatchRun { results, wall_s: t0.elapsed().as_secs_f64(), threads, out_dir: out_dir.clone() };
+    write_atomic(&out_dir.join("batch-summary.json"), run.to_json().as_bytes())?;
+    Ok(run)
+}
+
+/// `BatchArgs` from a command line (tests).
+pub fn parse_args(argv: &[&str]) -> Result<BatchArgs, String> {
+    let cli = Cli::try_parse_from(argv).map_err(|e| e.to_string())?;
+    match cli.command {
+        Command::Batch(a) => Ok(a),
+        _ => Err("not a batch command line".into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn manifest_defaults_and_command_line() {
+        let dir = std::env::temp_dir().join(format!("rtkwave-batch-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("m.toml");
+        std::fs::write(
+            &p,
+            "[defaults]\nfreq = \"l1l2\"\nnav = \"/data/brdc.n\"\n\n[[baseline]]\nname = \"a\"\nrover = \"r.obs\"\n\
+             base = \"b.obs\"\nbase_pos = [4789013.0077, 176610.1555, 4195034.8091]\nmultipath = \"wavelet\"\n\n\
+             [[baseline]]\nrover = \"r2.obs\"\nbase = \"b2.obs\"\nbase_pos_header = true\nfreq = \"l1\"\n",
+        )
+        .unwrap();
+        let b = load_manifest(&p).unwrap();
+        assert_eq!(b.len(), 2);
+        assert_eq!(b[1].0, "baseline-2");
+        let a = b[0].1.solve_command_line(&b[0].0, &dir, Path::new("/out")).unwrap();
+        let joined = a.join(" ");
+        assert!(joined.contains(&format!("--rover {}", dir.join("r.obs").display())), "{joined}");
+        assert!(joined.contains("--nav /data/brdc.n"), "{joined}");
+        assert!(joined.contains("--base-pos 4789013.0077,176610.1555,4195034.8091"), "{joined}");
+        assert!(joined.contains("--freq l1l2") && joined.contains("--multipath wavelet"), "{joined}");
+        assert!(joined.ends_with("--out /out/a.pos --summary /out/a.json"), "{joined}");
+        // The command line is one `rtkwave solve` accepts.
+        let cli = Cli::try_parse_from(&a).unwrap();
+        assert!(matches!(cli.command, Command::Solve(_)));
+        let a2 = b[1].1.solve_command_line(&b[1].0, &dir, Path::new("/out")).unwrap().join(" ");
+        assert!(a2.contains("--base-pos-header") && a2.contains("--freq l1"), "{a2}");
+
+        // Duplicate names, an empty manifest and unknown keys are refused with the file named.
+        std::fs::write(&p, "[[baseline]]\nname = \"x\"\n[[baseline]]\nname = \"x\"\n").unwrap();
+        assert!(load_manifest(&p).unwrap_err().to_string().contains("used twice"));
+        std::fs::write(&p, "").unwrap();
+        assert!(load_manifest(&p).unwrap_err().to_string().contains("no [[baseline]]"));
+        std::fs::write(&p, "[[baseline]]\nrovr = \"x\"\n").unwrap();
+        assert!(load_manifest(&p).unwrap_err().to_string().contains("m.toml"));
+        // A missing file is an error of that baseline, not of the batch.
+        std::fs::write(&p, "[[baseline]]\nname = \"lonely\"\nrover = \"r.obs\"\n").unwrap();
+        let b = load_manifest(&p).unwrap();
+        let e = solve_one(&b[0].0, &b[0].1, &dir, &dir).unwrap_err();
+        assert!(e.contains("no base"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn batch_arguments_parse() {
+        let a = parse_args(&["rtkwave", "batch", "m.toml", "--threads", "2", "--out-dir", "o"]).unwrap();
+        assert_eq!(a.manifest, PathBuf::from("m.toml"));
+        assert_eq!(a.threads, Some(2));
+        assert_eq!(a.out_dir, Some(PathBuf::from("o")));
+    }
+}
