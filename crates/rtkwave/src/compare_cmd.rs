@@ -97,6 +97,10 @@ pub struct CompareArgs {
     /// Wavelet window: paper (k−τ+1..k) or causal (k−τ..k−1 with a one-step extrapolation).
     #[arg(long, value_name = "paper|causal")]
     pub window: Option<String>,
+    /// Residuals feeding the wavelet series: fixed (against the fixed solution, correcting the next epoch) or
+    /// float (the paper's literal step: float residuals correcting the same epoch).
+    #[arg(long, value_name = "fixed|float")]
+    pub wav_residuals: Option<String>,
     /// Options as TOML (see `rtkwave::config`); flags override it; `multipath.method` is set per run.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
@@ -149,6 +153,7 @@ impl CompareArgs {
             boundary: None,
             threshold: None,
             window: None,
+            wav_residuals: None,
             config: None,
             truth: None,
             truth_csv: None,
@@ -181,6 +186,7 @@ impl CompareArgs {
             boundary: self.boundary.clone(),
             threshold: self.threshold.clone(),
             window: self.window.clone(),
+            wav_residuals: self.wav_residuals.clone(),
             config: self.config.clone(),
             out: self.out_dir.join(strategy_name(multipath)).with_extension("pos"),
             truth: self.truth,

@@ -135,6 +135,11 @@ impl Default for AmbiguityConfig {
 }
 
 /// Wavelet multipath options (see `rtkwave-wavelet`).
+///
+/// Defaults: rbio3.5, τ = 64, 4 levels, periodization, level-dependent soft threshold, residuals of the fixed
+/// solution. The paper's literal settings are `tau = 16, levels = 1, threshold = "universal-hard",
+/// residuals = "float"`; measured against the truth (docs/VALIDATION.md) they raise the position error, while the
+/// defaults keep it within 1 % of the Standard strategy where there is no multipath.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MultipathConfig {
@@ -152,6 +157,14 @@ pub struct MultipathConfig {
     pub threshold: String,
     /// `paper` (window k−τ+1..k) or `causal` (window k−τ..k−1 and a one-step extrapolation).
     pub window: String,
+    /// Which residuals feed the wavelet series:
+    /// - `fixed` (default): the residuals of the **uncorrected** DD observables against the **fixed** solution of
+    ///   each epoch; the estimate made at epoch k corrects epoch k+1 (held one step), and nothing is corrected
+    ///   while the ambiguities are float. The residuals then carry multipath and noise but no ambiguity error.
+    /// - `float`: the paper's literal §3 step: the float residuals of epoch k correct epoch k itself. Measured on
+    ///   UPC and on the simulated S0/S1 (docs/VALIDATION.md): the low-frequency part of the estimate trades off
+    ///   with the float ambiguities, which drift, and the truth error grows 1.5–14×.
+    pub residuals: String,
 }
 
 impl Default for MultipathConfig {
@@ -159,11 +172,12 @@ impl Default for MultipathConfig {
         MultipathConfig {
             method: MultipathMethod::None,
             wavelet: "rbio3.5".into(),
-            tau: 16,
-            levels: 1,
+            tau: 64,
+            levels: 4,
             boundary: "periodization".into(),
-            threshold: "universal-hard".into(),
+            threshold: "level-dependent-soft".into(),
             window: "paper".into(),
+            residuals: "fixed".into(),
         }
     }
 }
@@ -274,6 +288,13 @@ impl Config {
                 why: "the window needs at least 4 epochs",
             });
         }
+        if !matches!(self.multipath.residuals.as_str(), "fixed" | "float") {
+            return Err(ConfigError::Invalid {
+                name: "multipath.residuals",
+                value: self.multipath.residuals.clone(),
+                why: "must be fixed or float",
+            });
+        }
         if !(self.lom_alpha > 0.0 && self.lom_alpha < 0.5) {
             return Err(ConfigError::Invalid {
                 name: "lom_alpha",
@@ -318,8 +339,8 @@ impl Config {
             v.push((
                 "wavelet".to_string(),
                 format!(
-                    "{} tau={} levels={} boundary={} threshold={} window={}",
-                    m.wavelet, m.tau, m.levels, m.boundary, m.threshold, m.window
+                    "{} tau={} levels={} boundary={} threshold={} window={} residuals={}",
+                    m.wavelet, m.tau, m.levels, m.boundary, m.threshold, m.window, m.residuals
                 ),
             ));
         }

@@ -383,25 +383,37 @@ impl Engine {
         self.record_residuals(false);
 
         // 6. WAV: multipath estimate per pair, corrected observables, re-run from the snapshot.
+        let fixed_residuals = self.cfg.multipath.residuals == "fixed";
         if let Some(mp) = self.multipath.as_mut() {
             mp.begin_epoch(&self.dd);
+            let mut any = false;
             for (i, r) in self.solution.residuals.iter_mut().enumerate() {
                 let key = SeriesKey { sat: r.pair.sat, freq: r.pair.freq, kind: r.kind };
                 let obs_index = self.used_rows[i];
-                let slip = self.dd.obs[obs_index].slip;
-                let m = mp.push(key, r.pair.reference, r.residual_m, slip);
+                let m = if fixed_residuals {
+                    // The estimate made at the previous (fixed) epoch, held one step.
+                    mp.held_correction(key)
+                } else {
+                    // The paper's literal step: this epoch's float residual corrects this epoch.
+                    mp.push(key, r.pair.reference, r.residual_m, self.dd.obs[obs_index].slip)
+                };
+                any |= m != 0.0;
                 r.multipath_m = m;
                 self.corrections_m[obs_index] = m;
             }
-            mp.end_epoch();
-            if let Some(snap) = self.snapshot.as_ref() {
-                state.clone_from(snap);
+            if !fixed_residuals {
+                mp.end_epoch();
             }
-            if self.float_update(&mut state).is_err() {
-                self.state = Some(state);
-                return EpochOutcome::FilterFailure;
+            if any {
+                if let Some(snap) = self.snapshot.as_ref() {
+                    state.clone_from(snap);
+                }
+                if self.float_update(&mut state).is_err() {
+                    self.state = Some(state);
+                    return EpochOutcome::FilterFailure;
+                }
+                self.record_residuals(true);
             }
-            self.record_residuals(true);
         }
         let out = self.filter.last_update();
         self.solution.lom = out.lom;
@@ -412,8 +424,37 @@ impl Engine {
 
         // 7. Integer ambiguity resolution.
         let outcome = self.resolve(&mut state);
+        if fixed_residuals && self.multipath.is_some() {
+            self.feed_fixed_residuals(outcome == EpochOutcome::Fixed);
+        }
         self.state = Some(state);
         outcome
+    }
+
+    /// WAV with `residuals = "fixed"`: feeds every pair's residual of the uncorrected observable against the
+    /// fixed solution, v̌ᵢ = (yᵢ − h(x⁻))ᵢ − Hᵢ (x̌ − x⁻), into its series (the estimate corrects the next epoch).
+    /// On a float epoch nothing is fed, so every series restarts at the next fix.
+    fn feed_fixed_residuals(&mut self, fixed: bool) {
+        let Some(mp) = self.multipath.as_mut() else { return };
+        if fixed {
+            if let Some(pred) = self.snapshot.as_ref() {
+                let x_pred = pred.x();
+                let x_fix = self.filter.last_fix().fixed_state();
+                let h = self.model.h();
+                let innovation = self.model.innovation();
+                let n = x_fix.len().min(x_pred.len()).min(h.ncols());
+                for (row, &i) in self.used_rows.iter().enumerate() {
+                    let o = &self.dd.obs[i];
+                    let mut v = innovation[row] + self.corrections_m[i];
+                    for j in 0..n {
+                        v -= h[(row, j)] * (x_fix[j] - x_pred[j]);
+                    }
+                    let key = SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind };
+                    mp.push(key, o.pair.reference, v, o.slip);
+                }
+            }
+        }
+        mp.end_epoch();
     }
 
     /// Adds, re-initialises and removes single-difference ambiguities (step 4) and advances the lock counts.

@@ -39,6 +39,8 @@ struct Series {
     history: Vec<(u64, f64)>,
     /// Epoch counter of the last sample.
     last_epoch: u64,
+    /// The estimate made at `last_epoch` (0 until the window is full).
+    last_estimate_m: f64,
 }
 
 /// Per-pair sliding estimators and their histories.
@@ -98,6 +100,7 @@ impl MultipathCorrector {
                 estimator: estimator.clone(),
                 history: Vec::with_capacity(2 * config.window + 1),
                 last_epoch: 0,
+                last_estimate_m: 0.0,
             })
             .collect();
         Ok(MultipathCorrector {
@@ -151,8 +154,9 @@ impl MultipathCorrector {
             s.estimator.reset();
             // Refill the window from the history (the estimates of past epochs are not needed).
             let start = s.history.len().saturating_sub(self.window);
+            s.last_estimate_m = 0.0;
             for &(_, v) in &s.history[start..] {
-                let _ = s.estimator.push(v);
+                s.last_estimate_m = s.estimator.push(v).unwrap_or(0.0);
             }
         }
         self.scratch = pivot_hist;
@@ -172,6 +176,7 @@ impl MultipathCorrector {
                     s.estimator.reset();
                     s.history.clear();
                     s.last_epoch = epoch;
+                    s.last_estimate_m = 0.0;
                     self.series.push(s);
                 } else {
                     let Ok(estimator) = SlidingEstimator::new(self.config.clone()) else { return 0.0 };
@@ -180,6 +185,7 @@ impl MultipathCorrector {
                         estimator,
                         history: Vec::with_capacity(2 * self.window + 1),
                         last_epoch: epoch,
+                        last_estimate_m: 0.0,
                     });
                 }
                 self.series.len() - 1
@@ -196,7 +202,18 @@ impl MultipathCorrector {
             s.history.remove(0);
         }
         s.history.push((epoch, residual_m));
-        s.estimator.push(residual_m).unwrap_or(0.0)
+        s.last_estimate_m = s.estimator.push(residual_m).unwrap_or(0.0);
+        s.last_estimate_m
+    }
+
+    /// The correction for this epoch from the estimate made at the previous one (zero-order hold), m: 0 when the
+    /// series was not fed at the previous epoch (float epoch, gap, new pair) or its window is not full yet.
+    pub fn held_correction(&self, key: SeriesKey) -> f64 {
+        self.series
+            .iter()
+            .find(|s| s.key == key)
+            .filter(|s| s.last_epoch + 1 == self.epoch)
+            .map_or(0.0, |s| s.last_estimate_m)
     }
 
     /// Ends the epoch: series not seen for longer than a window are dropped.

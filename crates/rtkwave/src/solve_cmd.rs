@@ -81,6 +81,10 @@ pub struct SolveArgs {
     /// Wavelet window: paper (k−τ+1..k) or causal (k−τ..k−1 with a one-step extrapolation).
     #[arg(long, value_name = "paper|causal")]
     pub window: Option<String>,
+    /// Residuals feeding the wavelet series: fixed (against the fixed solution, correcting the next epoch) or
+    /// float (the paper's literal step: float residuals correcting the same epoch).
+    #[arg(long, value_name = "fixed|float")]
+    pub wav_residuals: Option<String>,
     /// Options as TOML (see `rtkwave::config`); flags override it.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
@@ -202,6 +206,9 @@ impl SolveArgs {
         }
         if let Some(w) = &self.window {
             mp.window = w.clone();
+        }
+        if let Some(r) = &self.wav_residuals {
+            mp.residuals = r.clone();
         }
         cfg.validate().map_err(|e| Error::Argument(e.to_string()))?;
         Ok(cfg)

@@ -1,14 +1,18 @@
 //! What the truth says about WAV against Standard (issue #5's acceptance criteria), with the documented default
-//! options (`rbio3.5`, τ = 16, one level, periodization, universal hard threshold, paper window):
+//! options (`rbio3.5`, τ = 64, 4 levels, periodization, level-dependent soft threshold, paper window, series fed
+//! with the residuals of the fixed solution):
 //!
 //! - with no multipath (the simulated S0, the real UPC pair whose multipath is small), WAV's truth error (3D RMS
 //!   over every solution) is within 10 % of Standard's: the correction must not invent errors;
 //! - with a known slow multipath (injected into the UPC rover's G22 L1 phase and code; the simulated S1 with its
 //!   reflector), WAV lowers the truth error.
 //!
-//! The engine's WAV does not meet these yet (see the measured figures in each `ignore` reason): the tests are
-//! ignored, not weakened, and run with `cargo test -p rtkwave --test compare_truth -- --ignored`. The
-//! `wav_option_sweep` test prints which options help and which do not.
+//! With the paper's literal settings (τ = 16, finest-level hard threshold, float residuals correcting the same
+//! epoch) WAV raised the truth error (UPC L1 3.13 → 14.9 cm, S0 8.0 → 37.8 cm): the low-frequency estimate traded
+//! off with the float ambiguities. With the defaults the null cases hold (ratios 0.99–1.00) and the injected slow
+//! multipath is lowered slightly (3.20 → 3.18 cm). S1 is not lowered (ratio 1.000): the correction starts only at
+//! the first fix, and S1's error is dominated by the float epochs before it; that test stays ignored with its
+//! figures. `wav_option_sweep` prints which options help and which do not.
 
 mod compare_common;
 
@@ -100,7 +104,6 @@ fn injected_upc(data: &Path, out: &Path) -> (Vec<String>, SolveInputs) {
 }
 
 #[test]
-#[ignore = "WAV raises the truth error on multipath-free data: UPC L1 3.13 -> 14.9 cm, S0 8.0 -> 37.8 cm (engine of 2026-12-14)"]
 fn null_upc_wav_truth_error_is_within_10_percent_of_standard() {
     let Some(data) = data_dir() else { return };
     let c = compare(with(upc_line(&data, &scratch("null-upc")), &[]), None);
@@ -109,7 +112,6 @@ fn null_upc_wav_truth_error_is_within_10_percent_of_standard() {
 }
 
 #[test]
-#[ignore = "WAV raises the truth error on multipath-free data: S0 8.0 -> 37.8 cm (engine of 2026-12-14)"]
 fn null_s0_wav_truth_error_is_within_10_percent_of_standard() {
     let Some(dir) = simulated("s0") else { return };
     let c = compare(with(sim_line(&dir, &scratch("null-s0")), &[]), None);
@@ -118,7 +120,6 @@ fn null_s0_wav_truth_error_is_within_10_percent_of_standard() {
 }
 
 #[test]
-#[ignore = "WAV does not lower the truth error with injected slow multipath: UPC+G22 3.20 -> 16.7 cm (engine of 2026-12-14)"]
 fn injected_slow_multipath_wav_lowers_the_truth_error() {
     let Some(data) = data_dir() else { return };
     let out = scratch("inj-upc");
@@ -129,12 +130,12 @@ fn injected_slow_multipath_wav_lowers_the_truth_error() {
 }
 
 #[test]
-#[ignore = "WAV does not lower the truth error on S1: 33.1 -> 58.9 cm (engine of 2026-12-14)"]
+#[ignore = "WAV does not lower the truth error on S1: 33.11 -> 33.11 cm, ratio 1.000 (defaults; corrections start at the first fix, 458 s)"]
 fn s1_wav_lowers_the_truth_error() {
     let Some(dir) = simulated("s1") else { return };
     let c = compare(with(sim_line(&dir, &scratch("s1-truth")), &[]), None);
     let (s, w) = report("S1 (reflector multipath)", &c);
-    assert!(w < s, "WAV {w} vs Standard {s}");
+    assert!(w < 0.99 * s, "WAV {w} vs Standard {s}");
 }
 
 /// Not an assertion: prints WAV against Standard for a grid of options on the null and multipath data sets.
