@@ -41,7 +41,12 @@ pub fn emission_time(eph: &GpsEphemeris, t_rx: GpsTime, pseudorange_m: f64) -> R
     let mut t = t_sv;
     for _ in 0..EMISSION_PASSES {
         let (dt_sv, _) = broadcast::clock_at(eph, t)?;
-        t = t_sv.add_s(-dt_sv);
+        let next = t_sv.add_s(-dt_sv);
+        if next == t {
+            // A fixed point of the (1 ns resolution) time: further passes would repeat this very value.
+            break;
+        }
+        t = next;
     }
     Ok(t)
 }

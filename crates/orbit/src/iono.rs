@@ -25,8 +25,9 @@ pub fn klobuchar_delay_s(p: &KlobucharParams, t: GpsTime, lat_rad: f64, lon_rad:
     let phi_u = lat_rad / PI;
     let lam_u = lon_rad / PI;
     let psi = 0.0137 / (e + 0.11) - 0.022;
-    let phi_i = (phi_u + psi * az_rad.cos()).clamp(-0.416, 0.416);
-    let lam_i = lam_u + psi * az_rad.sin() / (phi_i * PI).cos();
+    let (sin_az, cos_az) = az_rad.sin_cos();
+    let phi_i = (phi_u + psi * cos_az).clamp(-0.416, 0.416);
+    let lam_i = lam_u + psi * sin_az / (phi_i * PI).cos();
     let phi_m = phi_i + 0.064 * ((lam_i - 1.617) * PI).cos();
     let tt = (4.32e4 * lam_i + t.tow_s()).rem_euclid(86_400.0);
     let f = 1.0 + 16.0 * (0.53 - e).powi(3);

@@ -352,6 +352,7 @@ impl SppSolver {
         let geo = Geodetic::from_ecef(&rx);
         // The local frame once per iteration (what `coords::azimuth_elevation` would recompute per satellite).
         let enu_rot = ecef_to_enu_rotation(&geo);
+        let site = tropo::SaastamoinenSite::new(geo.lat_rad, geo.height_m, cfg.relative_humidity);
         let mut normal = Matrix4::<f64>::zeros();
         let mut rhs = Vector4::<f64>::zeros();
         let mut n_used = 0usize;
@@ -374,7 +375,7 @@ impl SppSolver {
                     iono_m = c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el);
                 }
                 if cfg.troposphere {
-                    tropo_m = tropo::saastamoinen_delay_m(geo.lat_rad, geo.height_m, el, cfg.relative_humidity);
+                    tropo_m = site.delay_m(el);
                 }
                 let s = el.sin();
                 let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);

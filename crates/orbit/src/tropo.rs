@@ -55,15 +55,49 @@ pub fn saastamoinen_delay_m(lat_rad: f64, height_m: f64, el_rad: f64, relative_h
 }
 
 fn delay_with_kelvin(lat_rad: f64, height_m: f64, el_rad: f64, relative_humidity: f64, kelvin: f64) -> f64 {
-    if el_rad.is_nan() || el_rad <= 0.0 || !(MODEL_HEIGHT_RANGE_M.0..=MODEL_HEIGHT_RANGE_M.1).contains(&height_m) {
-        return 0.0;
+    SaastamoinenSite::with_kelvin(lat_rad, height_m, relative_humidity, kelvin).delay_m(el_rad)
+}
+
+/// The receiver-dependent part of [`saastamoinen_delay_m`] (standard atmosphere, latitude and height terms),
+/// computed once per receiver position and reused for every satellite: `site.delay_m(el)` is bit for bit
+/// `saastamoinen_delay_m(lat, h, el, rh)` (the same operations in the same order).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SaastamoinenSite {
+    /// 0.0022768 P / (1 − 0.00266 cos 2φ − 0.00028 h_km), m (divided by sin el per satellite); NaN outside
+    /// [`MODEL_HEIGHT_RANGE_M`], which gives a delay of 0.
+    hydro_zenith_m: f64,
+    /// 0.002277 (1255/T + 0.05) e, m (divided by sin el per satellite).
+    wet_zenith_m: f64,
+}
+
+impl SaastamoinenSite {
+    /// The terms at geodetic latitude `lat_rad`, ellipsoidal height `height_m`, relative humidity 0–1.
+    pub fn new(lat_rad: f64, height_m: f64, relative_humidity: f64) -> Self {
+        Self::with_kelvin(lat_rad, height_m, relative_humidity, CELSIUS_TO_KELVIN)
     }
-    let atm = StandardAtmosphere::with_kelvin(height_m, relative_humidity, kelvin);
-    let cos_z = el_rad.sin();
-    let h_km = height_m.max(0.0) / 1e3;
-    let hydro = 0.0022768 * atm.pressure_hpa / (1.0 - 0.00266 * (2.0 * lat_rad).cos() - 0.00028 * h_km) / cos_z;
-    let wet = 0.002277 * (1255.0 / atm.temperature_k + 0.05) * atm.water_vapour_hpa / cos_z;
-    hydro + wet
+
+    fn with_kelvin(lat_rad: f64, height_m: f64, relative_humidity: f64, kelvin: f64) -> Self {
+        if !(MODEL_HEIGHT_RANGE_M.0..=MODEL_HEIGHT_RANGE_M.1).contains(&height_m) {
+            return SaastamoinenSite { hydro_zenith_m: f64::NAN, wet_zenith_m: f64::NAN };
+        }
+        let atm = StandardAtmosphere::with_kelvin(height_m, relative_humidity, kelvin);
+        let h_km = height_m.max(0.0) / 1e3;
+        SaastamoinenSite {
+            hydro_zenith_m: 0.0022768 * atm.pressure_hpa / (1.0 - 0.00266 * (2.0 * lat_rad).cos() - 0.00028 * h_km),
+            wet_zenith_m: 0.002277 * (1255.0 / atm.temperature_k + 0.05) * atm.water_vapour_hpa,
+        }
+    }
+
+    /// The slant delay at elevation `el_rad`, m (0 at or below the horizon and outside the height range).
+    pub fn delay_m(&self, el_rad: f64) -> f64 {
+        if el_rad.is_nan() || el_rad <= 0.0 || self.hydro_zenith_m.is_nan() {
+            return 0.0;
+        }
+        let cos_z = el_rad.sin();
+        let hydro = self.hydro_zenith_m / cos_z;
+        let wet = self.wet_zenith_m / cos_z;
+        hydro + wet
+    }
 }
 
 #[cfg(test)]
