@@ -11,9 +11,12 @@
 //! 4. ambiguity bookkeeping: one single-difference ambiguity per satellite and frequency, added on a new
 //!    channel, re-initialised on a slip from (Φ_SD − P_SD/λ), removed when the satellite is lost;
 //! 5. float update (EKF, Joseph form), a-posteriori DD residuals per pair and the LOM statistic;
-//! 6. WAV only: the residuals per pair go through the wavelet estimator; the estimated multipath is
-//!    subtracted from the DD observables and the update of step 5 is re-run from the snapshot taken before it
-//!    (the paper's §3 step 4);
+//! 6. WAV only: the estimated multipath per pair is subtracted from the DD observables and the update of step 5
+//!    is re-run from the snapshot taken before it (the paper's §3 step 4). The series are fed either with the
+//!    residuals of the uncorrected observables against the fixed solution after step 7, the estimate correcting
+//!    the next epoch (`multipath.residuals = "fixed"`, default), or with this epoch's float residuals correcting
+//!    this epoch (`"float"`, the paper's literal step, which trades the multipath estimate off against the float
+//!    ambiguities);
 //! 7. LAMBDA on the DD ambiguities of satellites locked long enough and above the fix mask, ratio test and
 //!    bootstrapped success rate, then the validation of [`crate::fix_validation`] (carrier-phase redundancy,
 //!    fixed-solution residuals with exclusion of the worst pair, confirmation); the fixed solution by the
