@@ -11,6 +11,7 @@
 //!
 //! The clock bias returned excludes the group delay T_GD: see [`crate::group_delay`].
 
+use crate::emission::{small_angle_sin_cos, SMALL_ANGLE_RAD};
 use crate::OrbitError;
 use rtkwave_core::constants::{EARTH_ROTATION_RAD_S, GM_GPS_M3_S2, REL_F_S_PER_SQRT_M};
 use rtkwave_core::{Ecef, GpsEphemeris, GpsTime, SatState};
@@ -32,14 +33,23 @@ pub fn eccentric_anomaly(mean_anomaly_rad: f64, e: f64) -> Option<f64> {
     }
     let mean_anomaly_rad = (mean_anomaly_rad + PI).rem_euclid(TAU) - PI;
     let mut ek = if e > 0.8 { PI.copysign(mean_anomaly_rad) } else { mean_anomaly_rad };
+    let (mut sin_ek, mut cos_ek) = ek.sin_cos();
     for _ in 0..KEPLER_MAX_ITER {
-        let (sin_ek, cos_ek) = ek.sin_cos();
         let f = ek - e * sin_ek - mean_anomaly_rad;
         let step = f / (1.0 - e * cos_ek);
         ek -= step;
         if step.abs() < KEPLER_TOL_RAD {
             return Some(ek);
         }
+        // sin and cos of the new iterate: once the step is small (from the second step on for GPS
+        // eccentricities) by the angle-addition formulas with the Taylor sin/cos of the step, within a few ulps
+        // of libm; the libm call otherwise. Halves the transcendental calls of a solve.
+        (sin_ek, cos_ek) = if step.abs() < SMALL_ANGLE_RAD {
+            let (sd, cd) = small_angle_sin_cos(step);
+            (sin_ek * cd - cos_ek * sd, cos_ek * cd + sin_ek * sd)
+        } else {
+            ek.sin_cos()
+        };
     }
     None
 }
