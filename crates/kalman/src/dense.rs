@@ -32,6 +32,20 @@ impl Clone for Buf {
 }
 
 impl Buf {
+    /// Whether `other` has the same capacity and stride.
+    pub(crate) fn same_shape(&self, other: &Buf) -> bool {
+        self.stride == other.stride && self.cols_max == other.cols_max && self.data.len() == other.data.len()
+    }
+
+    /// Copies the leading `m × m` block of `src` (same shape, `m` within the capacity).
+    pub(crate) fn copy_leading_from(&mut self, src: &Buf, m: usize) {
+        let m = m.min(self.stride).min(self.cols_max);
+        for j in 0..m {
+            let at = j * self.stride;
+            self.data[at..at + m].copy_from_slice(&src.data[at..at + m]);
+        }
+    }
+
     pub(crate) fn new(rows_max: usize, cols_max: usize) -> Self {
         let stride = rows_max.max(1);
         Self { data: vec![0.0; stride * cols_max.max(1)], stride, cols_max: cols_max.max(1) }
@@ -84,6 +98,21 @@ impl Buf {
     #[inline]
     pub(crate) fn col_mut(&mut self, j: usize, rows: usize) -> &mut [f64] {
         &mut self.data[j * self.stride..j * self.stride + rows]
+    }
+
+    /// Rows `rows` of column `dst` (mutable) and of column `src` (shared), `dst != src`: the pair a column
+    /// operation `col_dst ← col_dst ± μ col_src` needs, as slices (the loop then vectorises).
+    #[inline]
+    pub(crate) fn col_pair(&mut self, dst: usize, src: usize, rows: std::ops::Range<usize>) -> (&mut [f64], &[f64]) {
+        debug_assert_ne!(dst, src);
+        let s = self.stride;
+        if dst < src {
+            let (lo, hi) = self.data.split_at_mut(src * s);
+            (&mut lo[dst * s + rows.start..dst * s + rows.end], &hi[rows])
+        } else {
+            let (lo, hi) = self.data.split_at_mut(dst * s);
+            (&mut hi[rows.start..rows.end], &lo[src * s + rows.start..src * s + rows.end])
+        }
     }
 
     /// Zeroes the leading `rows × cols` block.

@@ -187,15 +187,18 @@ impl Lambda {
         let n = self.n;
         let mu = (self.l.get(i, j) + 0.5).floor();
         if mu != 0.0 {
-            for k in i..n {
-                let v = self.l.get(k, j) - mu * self.l.get(k, i);
-                self.l.set(k, j, v);
+            // Column operations on contiguous slices (the same arithmetic as element by element).
+            let (lj, li) = self.l.col_pair(j, i, i..n);
+            for (a, b) in lj.iter_mut().zip(li) {
+                *a -= mu * b;
             }
-            for k in 0..n {
-                let v = self.z.get(k, j) - mu * self.z.get(k, i);
-                self.z.set(k, j, v);
-                let w = self.w.get(k, i) + mu * self.w.get(k, j);
-                self.w.set(k, i, w);
+            let (zj, zi) = self.z.col_pair(j, i, 0..n);
+            for (a, b) in zj.iter_mut().zip(zi) {
+                *a -= mu * b;
+            }
+            let (wi, wj) = self.w.col_pair(i, j, 0..n);
+            for (a, b) in wi.iter_mut().zip(wj) {
+                *a += mu * b;
             }
         }
     }

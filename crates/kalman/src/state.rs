@@ -55,11 +55,22 @@ impl Clone for FilterState {
     }
 
     /// Restores `self` from `source` reusing the existing buffers (no allocation when capacities match).
+    ///
+    /// Outside the leading `n × n` block P is zero, and x is zero beyond `n` (every operation that shrinks the
+    /// state zeroes what it leaves). With equal capacities only the leading `m × m` block, `m` the larger of
+    /// the two dimensions, can differ, so only it is copied: the result is bit for bit the whole-buffer copy,
+    /// at a fraction of the cost (441 of 11 025 entries for 21 states in a 105-state buffer).
     fn clone_from(&mut self, source: &Self) {
+        let m = self.n.max(source.n);
+        if self.p.same_shape(&source.p) && self.x.len() == source.x.len() && m <= self.x.len() {
+            self.x[..m].copy_from_slice(&source.x[..m]);
+            self.p.copy_leading_from(&source.p, m);
+        } else {
+            self.x.clone_from(&source.x);
+            self.p.clone_from(&source.p);
+        }
         self.n_dyn = source.n_dyn;
         self.n = source.n;
-        self.x.clone_from(&source.x);
-        self.p.clone_from(&source.p);
         self.keys.clear();
         self.keys.extend_from_slice(&source.keys);
         self.updates = source.updates;
@@ -275,5 +286,47 @@ fn check_variance(what: &'static str, v: f64) -> Result<()> {
         Ok(())
     } else {
         Err(KalmanError::InvalidParameter { what, value: v, reason: "must be finite and > 0" })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The partial copy of `clone_from` gives exactly the whole-buffer copy (`==` compares every entry of the
+    /// buffers), in both directions of a dimension change.
+    #[test]
+    fn clone_from_equals_a_full_copy() {
+        let mut big = FilterState::new(3, 12);
+        for i in 0..3 {
+            big.isolate(i, 1.0 + i as f64);
+        }
+        for k in 0..8u32 {
+            big.add_ambiguity(AmbiguityKey(k), k as f64 * 0.5, 4.0 + k as f64).unwrap();
+        }
+        // Correlations everywhere in the block.
+        let n = big.n;
+        for j in 0..n {
+            for i in 0..n {
+                if i != j {
+                    big.p.set(i, j, 0.01 * (i + j) as f64);
+                }
+            }
+        }
+        let mut small = big.clone();
+        small.remove_ambiguity(AmbiguityKey(3)).unwrap();
+        small.remove_ambiguity(AmbiguityKey(7)).unwrap();
+        small.add_ambiguity(AmbiguityKey(20), 1.5, 9.0).unwrap();
+        small.remove_ambiguity(AmbiguityKey(0)).unwrap();
+
+        let mut dst = big.clone();
+        dst.clone_from(&small); // shrinking
+        assert_eq!(dst, small.clone());
+        dst.clone_from(&big); // growing
+        assert_eq!(dst, big.clone());
+        let mut cleared = big.clone();
+        cleared.clear_ambiguities();
+        dst.clone_from(&cleared);
+        assert_eq!(dst, cleared.clone());
     }
 }
