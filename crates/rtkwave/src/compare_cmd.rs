@@ -15,6 +15,7 @@ use crate::progress::Progress;
 use crate::report::{tables_markdown, Comparison, EpochRecord};
 use crate::solve_cmd::{
     load_inputs, parse_llh, pos_text, run_engine, FreqArg, ModeArg, MultipathArg, RunResult, SolveArgs, SolveInputs,
+    WaveletArgs,
 };
 use crate::Error;
 use clap::{Args, ValueEnum};
@@ -79,28 +80,9 @@ pub struct CompareArgs {
     /// Fix-and-hold (overrides the config file).
     #[arg(long)]
     pub fix_and_hold: bool,
-    /// Wavelet name in PyWavelets' spelling (rbio3.5, bior3.5, db4, ...).
-    #[arg(long, value_name = "NAME")]
-    pub wavelet: Option<String>,
-    /// Wavelet window length τ, epochs (>= 4).
-    #[arg(long, value_name = "EPOCHS")]
-    pub tau: Option<usize>,
-    /// Wavelet decomposition levels.
-    #[arg(long, value_name = "N")]
-    pub levels: Option<usize>,
-    /// Wavelet boundary mode (periodization, symmetric, reflect, zero, constant, smooth).
-    #[arg(long, value_name = "MODE")]
-    pub boundary: Option<String>,
-    /// Threshold rule (universal-hard, universal-soft, level-dependent-hard, level-dependent-soft).
-    #[arg(long, value_name = "RULE")]
-    pub threshold: Option<String>,
-    /// Wavelet window: paper (k−τ+1..k) or causal (k−τ..k−1 with a one-step extrapolation).
-    #[arg(long, value_name = "paper|causal")]
-    pub window: Option<String>,
-    /// Residuals feeding the wavelet series: fixed (against the fixed solution, correcting the next epoch) or
-    /// float (the paper's literal step: float residuals correcting the same epoch).
-    #[arg(long, value_name = "fixed|float")]
-    pub wav_residuals: Option<String>,
+    /// Wavelet options (the WAV run).
+    #[command(flatten)]
+    pub wav: WaveletArgs,
     /// Options as TOML (see `rtkwave::config`); flags override it; `multipath.method` is set per run.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
@@ -147,13 +129,7 @@ impl CompareArgs {
             elev_mask: None,
             ratio: None,
             fix_and_hold: false,
-            wavelet: None,
-            tau: None,
-            levels: None,
-            boundary: None,
-            threshold: None,
-            window: None,
-            wav_residuals: None,
+            wav: WaveletArgs::default(),
             config: None,
             truth: None,
             truth_csv: None,
@@ -180,13 +156,7 @@ impl CompareArgs {
             ratio: self.ratio,
             fix_and_hold: self.fix_and_hold,
             multipath: Some(multipath),
-            wavelet: self.wavelet.clone(),
-            tau: self.tau,
-            levels: self.levels,
-            boundary: self.boundary.clone(),
-            threshold: self.threshold.clone(),
-            window: self.window.clone(),
-            wav_residuals: self.wav_residuals.clone(),
+            wav: self.wav.clone(),
             config: self.config.clone(),
             out: self.out_dir.join(strategy_name(multipath)).with_extension("pos"),
             truth: self.truth,

@@ -63,6 +63,35 @@ pub struct SolveArgs {
     /// Multipath correction (overrides the config file).
     #[arg(long, value_enum)]
     pub multipath: Option<MultipathArg>,
+    /// Wavelet options (the WAV strategy).
+    #[command(flatten)]
+    pub wav: WaveletArgs,
+    /// Options as TOML (see `rtkwave::config`); flags override it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Output trajectory, RTKLIB .pos format.
+    #[arg(long, value_name = "OUT.pos")]
+    pub out: PathBuf,
+    /// Static rover truth, ECEF m: X,Y,Z.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_ecef, allow_hyphen_values = true)]
+    pub truth: Option<Ecef>,
+    /// Rover truth trajectory CSV (week, tow, x, y, z columns).
+    #[arg(long, value_name = "FILE")]
+    pub truth_csv: Option<PathBuf>,
+    /// Known baseline length, m (for the baseline-length discrepancy; default: from the truth).
+    #[arg(long, value_name = "M")]
+    pub baseline_length: Option<f64>,
+    /// Summary as JSON.
+    #[arg(long, value_name = "FILE.json")]
+    pub summary: Option<PathBuf>,
+    /// Per-epoch diagnostics: `.csv` for CSV, anything else JSON lines.
+    #[arg(long, value_name = "FILE")]
+    pub diag: Option<PathBuf>,
+}
+
+/// The wavelet flags shared by `solve` and `compare` (override the config file's `[multipath]`).
+#[derive(Debug, Clone, Default, Args)]
+pub struct WaveletArgs {
     /// Wavelet name in PyWavelets' spelling (rbio3.5, bior3.5, db4, ...).
     #[arg(long, value_name = "NAME")]
     pub wavelet: Option<String>,
@@ -85,27 +114,33 @@ pub struct SolveArgs {
     /// float (the paper's literal step: float residuals correcting the same epoch).
     #[arg(long, value_name = "fixed|float")]
     pub wav_residuals: Option<String>,
-    /// Options as TOML (see `rtkwave::config`); flags override it.
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// Output trajectory, RTKLIB .pos format.
-    #[arg(long, value_name = "OUT.pos")]
-    pub out: PathBuf,
-    /// Static rover truth, ECEF m: X,Y,Z.
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_ecef, allow_hyphen_values = true)]
-    pub truth: Option<Ecef>,
-    /// Rover truth trajectory CSV (week, tow, x, y, z columns).
-    #[arg(long, value_name = "FILE")]
-    pub truth_csv: Option<PathBuf>,
-    /// Known baseline length, m (for the baseline-length discrepancy; default: from the truth).
-    #[arg(long, value_name = "M")]
-    pub baseline_length: Option<f64>,
-    /// Summary as JSON.
-    #[arg(long, value_name = "FILE.json")]
-    pub summary: Option<PathBuf>,
-    /// Per-epoch diagnostics: `.csv` for CSV, anything else JSON lines.
-    #[arg(long, value_name = "FILE")]
-    pub diag: Option<PathBuf>,
+}
+
+impl WaveletArgs {
+    /// Applies the flags given over `mp`.
+    pub fn apply(&self, mp: &mut crate::config::MultipathConfig) {
+        if let Some(w) = &self.wavelet {
+            mp.wavelet = w.clone();
+        }
+        if let Some(t) = self.tau {
+            mp.tau = t;
+        }
+        if let Some(l) = self.levels {
+            mp.levels = l;
+        }
+        if let Some(b) = &self.boundary {
+            mp.boundary = b.clone();
+        }
+        if let Some(t) = &self.threshold {
+            mp.threshold = t.clone();
+        }
+        if let Some(w) = &self.window {
+            mp.window = w.clone();
+        }
+        if let Some(r) = &self.wav_residuals {
+            mp.residuals = r.clone();
+        }
+    }
 }
 
 /// `--mode` values.
@@ -188,28 +223,7 @@ impl SolveArgs {
                 MultipathArg::Wavelet => MultipathMethod::Wavelet,
             };
         }
-        let mp = &mut cfg.multipath;
-        if let Some(w) = &self.wavelet {
-            mp.wavelet = w.clone();
-        }
-        if let Some(t) = self.tau {
-            mp.tau = t;
-        }
-        if let Some(l) = self.levels {
-            mp.levels = l;
-        }
-        if let Some(b) = &self.boundary {
-            mp.boundary = b.clone();
-        }
-        if let Some(t) = &self.threshold {
-            mp.threshold = t.clone();
-        }
-        if let Some(w) = &self.window {
-            mp.window = w.clone();
-        }
-        if let Some(r) = &self.wav_residuals {
-            mp.residuals = r.clone();
-        }
+        self.wav.apply(&mut cfg.multipath);
         cfg.validate().map_err(|e| Error::Argument(e.to_string()))?;
         Ok(cfg)
     }
