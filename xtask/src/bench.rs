@@ -192,7 +192,11 @@ fn collect_criterion(criterion_dir: &Path) -> Result<Vec<Estimate>, String> {
             .and_then(|d| std::fs::read_to_string(d.join("benchmark.json")).ok())
             .and_then(|t| serde_json::from_str::<Value>(&t).ok())
             .and_then(|b| b["throughput"]["Bytes"].as_f64().or_else(|| b["throughput"]["BytesDecimal"].as_f64()));
-        let layer = layers.get(&id).cloned().unwrap_or_else(|| "(earlier run)".into());
+        let Some(layer) = layers.get(&id).cloned() else {
+            // A result directory no bench of this run (or of the run `xtask-layers.json` records) wrote: a
+            // benchmark since renamed or removed. Left out of the tables.
+            continue;
+        };
         out.push(Estimate { id, layer, median_ns, lower_ns, upper_ns, bytes });
     }
     let order = |l: &str| LAYERS.iter().position(|x| x.2 == l).unwrap_or(LAYERS.len());
@@ -378,26 +382,32 @@ fn batch_speedup(bin: &Path, upc: &Path, repeats: usize) -> Result<Option<Batch>
     let load_before = std::fs::read_to_string("/proc/loadavg")
         .ok()
         .and_then(|t| t.split_whitespace().next().and_then(|v| v.parse().ok()));
-    let measure = |threads: &str| -> Result<(f64, f64), String> {
-        let (mut wall, mut cpu) = (Vec::new(), Vec::new());
-        for _ in 0..repeats.max(1) {
-            let u = run_measured(
-                Command::new(bin)
-                    .args(["batch", &manifest_path.to_string_lossy(), "--out-dir", &dir.to_string_lossy()])
-                    .env("RAYON_NUM_THREADS", threads)
-                    .stdout(std::process::Stdio::null())
-                    .stderr(std::process::Stdio::null()),
-            )?;
-            if !u.success {
-                return Err(format!("rtkwave batch {} failed (RAYON_NUM_THREADS={threads})", manifest_path.display()));
-            }
-            wall.push(u.wall_s);
-            cpu.push(u.cpu_s);
+    let run_once = |threads: &str| -> Result<Usage, String> {
+        let u = run_measured(
+            Command::new(bin)
+                .args(["batch", &manifest_path.to_string_lossy(), "--out-dir", &dir.to_string_lossy()])
+                .env("RAYON_NUM_THREADS", threads)
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null()),
+        )?;
+        if !u.success {
+            return Err(format!("rtkwave batch {} failed (RAYON_NUM_THREADS={threads})", manifest_path.display()));
         }
-        Ok((median(&mut wall), median(&mut cpu)))
+        Ok(u)
     };
-    let (wall_1_s, cpu_1_s) = measure("1")?;
-    let (wall_2_s, cpu_2_s) = measure("2")?;
+    // One and two threads alternately, the best of each: other work on the shared machine only ever slows a
+    // run down, so the minimum is the figure least disturbed by it.
+    let (mut wall_1_s, mut wall_2_s, mut cpu_1_s, mut cpu_2_s) = (f64::INFINITY, f64::INFINITY, 0.0, 0.0);
+    for _ in 0..repeats.max(1) {
+        let u1 = run_once("1")?;
+        if u1.wall_s < wall_1_s {
+            (wall_1_s, cpu_1_s) = (u1.wall_s, u1.cpu_s);
+        }
+        let u2 = run_once("2")?;
+        if u2.wall_s < wall_2_s {
+            (wall_2_s, cpu_2_s) = (u2.wall_s, u2.cpu_s);
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
     println!(
         "batch of {n}: 1 thread {wall_1_s:.3} s wall, 2 threads {wall_2_s:.3} s wall: speed-up {:.2}",
@@ -568,7 +578,7 @@ fn whole_process_block(whole: Option<&[WholeRun]>, batch: Option<&Batch>, per_ep
         let _ = writeln!(
             s,
             "`rtkwave batch` of {} baselines (the UPC pair, L1 and L1+L2, Standard and WAV, twice), wall time \
-             (median){}:",
+             (best of the runs, one and two threads alternately){}:",
             b.baselines,
             b.load_before.map(|l| format!(", load average {l:.2} before the runs")).unwrap_or_default()
         );
