@@ -24,7 +24,8 @@
 //!
 //! Each baseline becomes the command line of `rtkwave solve` and goes through the same parser and checks, so a
 //! baseline behaves exactly as the single run would. The threads are rayon's global pool
-//! (`RAYON_NUM_THREADS`, default one per core) or `--threads N`. A failing baseline does not stop the others:
+//! (`RAYON_NUM_THREADS`, default one per core) or `--threads N`; baselines start longest first (estimated from
+//! the file sizes and options) and each thread takes the next one when it is free. A failing baseline does not stop the others:
 //! it is reported in its row of the table and the command fails at the end.
 
 use crate::cli::{Cli, Command};
@@ -32,11 +33,12 @@ use crate::output::write_atomic;
 use crate::solve_summary::SolveSummary;
 use crate::Error;
 use clap::{Args, Parser};
-use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Arguments of `rtkwave batch`.
@@ -310,6 +312,20 @@ pub fn load_manifest(path: &Path) -> Result<Vec<(String, BaselineSpec)>, Error> 
     Ok(out)
 }
 
+/// A relative cost for the scheduling order: the size of the two observation files (the epochs and
+/// satellites to process), doubled for L1+L2 and for the wavelet strategy. Only the order matters.
+fn estimated_cost(spec: &BaselineSpec, dir: &Path) -> f64 {
+    let size = |p: &Option<PathBuf>| {
+        p.as_ref()
+            .map(|p| if p.is_absolute() { p.clone() } else { dir.join(p) })
+            .and_then(|p| std::fs::metadata(p).ok())
+            .map_or(0.0, |m| m.len() as f64)
+    };
+    let dual = if spec.freq.as_deref() == Some("l1l2") { 2.0 } else { 1.0 };
+    let wav = if spec.multipath.as_deref() == Some("wavelet") { 2.0 } else { 1.0 };
+    (size(&spec.rover) + size(&spec.base)) * dual * wav
+}
+
 fn solve_one(name: &str, spec: &BaselineSpec, dir: &Path, out_dir: &Path) -> Result<SolveSummary, String> {
     let argv = spec.solve_command_line(name, dir, out_dir)?;
     let cli = Cli::try_parse_from(&argv).map_err(|e| format!("baseline {name:?}: {}", e.to_string().trim()))?;
@@ -324,13 +340,37 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
     let dir = args.manifest.parent().map(Path::to_path_buf).unwrap_or_default();
     let out_dir = args.out_dir.clone().unwrap_or_else(|| dir.clone());
     std::fs::create_dir_all(&out_dir).map_err(|e| Error::Argument(format!("{}: {e}", out_dir.display())))?;
+    // Longest first, then each worker takes the next baseline as it becomes free (greedy list scheduling of
+    // the sorted list, "LPT"): with the plain halving split of `par_iter` two long baselines in one half ran
+    // one after the other while the other thread idled.
+    let mut order: Vec<usize> = (0..baselines.len()).collect();
+    order.sort_by(|&a, &b| estimated_cost(&baselines[b].1, &dir).total_cmp(&estimated_cost(&baselines[a].1, &dir)));
     let work = || -> Vec<BaselineResult> {
-        baselines
-            .par_iter()
-            .map(|(name, spec)| {
-                let t0 = Instant::now();
-                let summary = solve_one(name, spec, &dir, &out_dir);
-                BaselineResult { name: name.clone(), summary, wall_s: t0.elapsed().as_secs_f64() }
+        let next = AtomicUsize::new(0);
+        let slots: Vec<Mutex<Option<BaselineResult>>> = baselines.iter().map(|_| Mutex::new(None)).collect();
+        rayon::scope(|s| {
+            for _ in 0..rayon::current_num_threads().min(baselines.len()) {
+                s.spawn(|_| loop {
+                    let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let (name, spec) = &baselines[k];
+                    let t0 = Instant::now();
+                    let summary = solve_one(name, spec, &dir, &out_dir);
+                    let r = BaselineResult { name: name.clone(), summary, wall_s: t0.elapsed().as_secs_f64() };
+                    if let Ok(mut slot) = slots[k].lock() {
+                        *slot = Some(r);
+                    }
+                });
+            }
+        });
+        slots
+            .into_iter()
+            .zip(&baselines)
+            .map(|(slot, (name, _))| {
+                slot.into_inner().ok().flatten().unwrap_or_else(|| BaselineResult {
+                    name: name.clone(),
+                    summary: Err("the worker running this baseline stopped".into()),
+                    wall_s: 0.0,
+                })
             })
             .collect()
     };
