@@ -164,6 +164,8 @@ pub struct MultipathConfig {
     /// - `float`: the paper's literal §3 step: the float residuals of epoch k correct epoch k itself. Measured on
     ///   UPC and on the simulated S0/S1 (docs/VALIDATION.md): the low-frequency part of the estimate trades off
     ///   with the float ambiguities, which drift, and the truth error grows 1.5–14×.
+    /// - `cmc`: phase as `fixed`; code from the DD code-minus-carrier series (no filter state in it, so it also
+    ///   works while the ambiguities are float), minus its recent mean.
     pub residuals: String,
 }
 
@@ -288,11 +290,11 @@ impl Config {
                 why: "the window needs at least 4 epochs",
             });
         }
-        if !matches!(self.multipath.residuals.as_str(), "fixed" | "float") {
+        if !matches!(self.multipath.residuals.as_str(), "fixed" | "float" | "cmc") {
             return Err(ConfigError::Invalid {
                 name: "multipath.residuals",
                 value: self.multipath.residuals.clone(),
-                why: "must be fixed or float",
+                why: "must be fixed, float or cmc",
             });
         }
         if !(self.lom_alpha > 0.0 && self.lom_alpha < 0.5) {

@@ -386,14 +386,23 @@ impl Engine {
         self.record_residuals(false);
 
         // 6. WAV: multipath estimate per pair, corrected observables, re-run from the snapshot.
-        let fixed_residuals = self.cfg.multipath.residuals == "fixed";
+        // "cmc": code from the code-minus-carrier series, phase as "fixed".
+        let cmc_code = self.cfg.multipath.residuals == "cmc";
+        let fixed_residuals = matches!(self.cfg.multipath.residuals.as_str(), "fixed" | "cmc");
         if let Some(mp) = self.multipath.as_mut() {
             mp.begin_epoch(&self.dd);
             let mut any = false;
             for (i, r) in self.solution.residuals.iter_mut().enumerate() {
                 let key = SeriesKey { sat: r.pair.sat, freq: r.pair.freq, kind: r.kind };
                 let obs_index = self.used_rows[i];
-                let m = if fixed_residuals {
+                let m = if cmc_code && r.kind == DdKind::Code {
+                    // Code multipath from the code-minus-carrier series (no filter state in it).
+                    let o = &self.dd.obs[obs_index];
+                    match self.dd.find(o.pair, DdKind::Phase) {
+                        Some(ph) => mp.push_cmc(key, r.pair.reference, o.observed_m - ph.observed_m, ph.slip),
+                        None => 0.0,
+                    }
+                } else if fixed_residuals {
                     // The estimate made at the previous (fixed) epoch, held one step.
                     mp.held_correction(key)
                 } else {
@@ -438,6 +447,7 @@ impl Engine {
     /// fixed solution, v̌ᵢ = (yᵢ − h(x⁻))ᵢ − Hᵢ (x̌ − x⁻), into its series (the estimate corrects the next epoch).
     /// On a float epoch nothing is fed, so every series restarts at the next fix.
     fn feed_fixed_residuals(&mut self, fixed: bool) {
+        let cmc_code = self.cfg.multipath.residuals == "cmc";
         let Some(mp) = self.multipath.as_mut() else { return };
         if fixed {
             if let Some(pred) = self.snapshot.as_ref() {
@@ -451,6 +461,9 @@ impl Engine {
                     let mut v = innovation[row] + self.corrections_m[i];
                     for j in 0..n {
                         v -= h[(row, j)] * (x_fix[j] - x_pred[j]);
+                    }
+                    if cmc_code && o.kind == DdKind::Code {
+                        continue;
                     }
                     let key = SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind };
                     mp.push(key, o.pair.reference, v, o.slip);

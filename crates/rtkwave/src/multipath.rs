@@ -206,6 +206,27 @@ impl MultipathCorrector {
         s.last_estimate_m
     }
 
+    /// Code multipath from the DD code-minus-carrier `cmc_m = DD(P) − λ·DD(Φ) = MP_P − λN + …` of this epoch
+    /// (`residuals = "cmc"`): the series is the CMC itself, which no filter state enters; the estimate at this
+    /// epoch minus the mean of the series' history (the constant −λN and the slowest part of the multipath) is
+    /// returned, m; 0 until the window is full. A phase slip (`slip`) changes N: the series restarts.
+    pub fn push_cmc(&mut self, key: SeriesKey, reference: SatId, cmc_m: f64, slip: bool) -> f64 {
+        if slip {
+            // `push` restarts phase series on a slip; a CMC series (keyed as code) carries the phase too.
+            if let Some(s) = self.series.iter_mut().find(|s| s.key == key) {
+                s.estimator.reset();
+                s.history.clear();
+            }
+        }
+        let estimate = self.push(key, reference, cmc_m, slip);
+        let Some(s) = self.series.iter().find(|s| s.key == key) else { return 0.0 };
+        if s.history.len() < self.window {
+            return 0.0;
+        }
+        let mean = s.history.iter().map(|h| h.1).sum::<f64>() / s.history.len() as f64;
+        estimate - mean
+    }
+
     /// The correction for this epoch from the estimate made at the previous one (zero-order hold), m: 0 when the
     /// series was not fed at the previous epoch (float epoch, gap, new pair) or its window is not full yet.
     pub fn held_correction(&self, key: SeriesKey) -> f64 {
@@ -233,5 +254,51 @@ impl MultipathCorrector {
                 self.spare.push(self.series.remove(i));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod cmc_tests {
+    use super::*;
+    use rtkwave_differencing::FreqId;
+
+    /// DD code-minus-carrier = code multipath − λN + noise: the returned correction must follow the multipath
+    /// about its recent mean, whatever the (integer) ambiguity, better than the raw CMC does, and restart after a
+    /// slip.
+    #[test]
+    fn cmc_correction_tracks_the_multipath_not_the_ambiguity() {
+        let cfg = MultipathConfig { tau: 32, levels: 3, ..MultipathConfig::default() };
+        let mut mp = MultipathCorrector::new(&cfg).unwrap();
+        let key = SeriesKey { sat: SatId::gps(5), freq: FreqId::GPS_L1, kind: DdKind::Code };
+        let reference = SatId::gps(12);
+        let lambda = rtkwave_core::constants::GPS_L1_WAVELENGTH_M;
+        // Slow multipath (0.8 m, 32 s: the 64-sample history holds two whole periods, so its mean is 0) and white
+        // noise of σ = 0.3 m (a uniform LCG sequence scaled to that σ: deterministic).
+        let mp_m = |k: usize| 0.8 * (2.0 * std::f64::consts::PI * k as f64 / 32.0).sin();
+        let mut seed: u64 = 12345;
+        let mut noise = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.3 * 12f64.sqrt()
+        };
+        let dd = DdEpoch::default();
+        let (mut err2, mut raw2, mut n) = (0.0, 0.0, 0.0);
+        for k in 0..400 {
+            mp.begin_epoch(&dd);
+            let e = noise();
+            let amb = if k < 200 { 123_456.0 } else { -7.0 };
+            let c = mp.push_cmc(key, reference, mp_m(k) + e - lambda * amb, k == 200);
+            mp.end_epoch();
+            if (200..231).contains(&k) {
+                assert_eq!(c, 0.0, "restarted after the slip at epoch 200");
+            }
+            if (64..200).contains(&k) || k >= 264 {
+                err2 += (c - mp_m(k)).powi(2);
+                raw2 += e * e;
+                n += 1.0;
+            }
+        }
+        let (rms, raw) = ((err2 / n).sqrt(), (raw2 / n).sqrt());
+        // The correction is closer to the multipath than the raw (mean-removed) CMC, whose error is the noise.
+        assert!(rms < 0.8 * raw, "correction error RMS {rms} m vs raw CMC noise {raw} m");
     }
 }
