@@ -79,7 +79,8 @@ impl GpsTime {
     }
     /// From a GPST calendar date and time of day (seconds may carry a fraction).
     pub fn from_calendar(year: i32, month: u8, day: u8, hour: u8, minute: u8, second: f64) -> Result<Self, CoreError> {
-        if !(1900..=2200).contains(&year) || !(1..=12).contains(&month)
+        if !(1900..=2200).contains(&year)
+            || !(1..=12).contains(&month)
             || !(1..=31).contains(&day)
             || hour > 24
             || minute > 59
