@@ -14,8 +14,7 @@ use crate::plots::{self, Format, PlotInput};
 use crate::progress::Progress;
 use crate::report::{tables_markdown, Comparison, EpochRecord};
 use crate::solve_cmd::{
-    load_inputs, parse_llh, pos_text, run_engine, FreqArg, ModeArg, MultipathArg, RunResult, SolveArgs, SolveInputs,
-    WaveletArgs,
+    load_inputs, pos_text, run_engine, MultipathArg, RunArgs, RunResult, SolveArgs, SolveInputs, WaveletArgs,
 };
 use crate::Error;
 use clap::{Args, ValueEnum};
@@ -47,54 +46,9 @@ pub enum PlotsArg {
 /// Arguments of `rtkwave compare` (the flags of `rtkwave solve` without `--multipath`, `--out` and `--diag FILE`).
 #[derive(Debug, Clone, Args)]
 pub struct CompareArgs {
-    /// Rover observation file (RINEX 2.1x/3.0x, plain, .gz or CRINEX).
-    #[arg(long, value_name = "FILE")]
-    pub rover: PathBuf,
-    /// Base observation file.
-    #[arg(long, value_name = "FILE")]
-    pub base: PathBuf,
-    /// GPS navigation file (RINEX 2/3).
-    #[arg(long, value_name = "FILE")]
-    pub nav: PathBuf,
-    /// Base antenna position, ECEF m: X,Y,Z.
-    #[arg(long, value_name = "X,Y,Z", value_parser = crate::cli::parse_ecef, allow_hyphen_values = true)]
-    pub base_pos: Option<Ecef>,
-    /// Base antenna position, geodetic: LAT,LON,H (degrees, degrees, m).
-    #[arg(long, value_name = "LAT,LON,H", value_parser = parse_llh, allow_hyphen_values = true)]
-    pub base_pos_llh: Option<Ecef>,
-    /// Take the base position from the base file's APPROX POSITION XYZ header line.
-    #[arg(long)]
-    pub base_pos_header: bool,
-    /// Rover dynamics (overrides the config file).
-    #[arg(long, value_enum)]
-    pub mode: Option<ModeArg>,
-    /// Frequencies (overrides the config file).
-    #[arg(long, value_enum)]
-    pub freq: Option<FreqArg>,
-    /// Elevation mask, degrees (overrides the config file).
-    #[arg(long, value_name = "DEG")]
-    pub elev_mask: Option<f64>,
-    /// Ratio-test threshold (overrides the config file).
-    #[arg(long, value_name = "RATIO")]
-    pub ratio: Option<f64>,
-    /// Fix-and-hold (overrides the config file).
-    #[arg(long)]
-    pub fix_and_hold: bool,
-    /// Wavelet options (the WAV run).
+    /// Inputs and processing options (as `rtkwave solve`).
     #[command(flatten)]
-    pub wav: WaveletArgs,
-    /// Options as TOML (see `rtkwave::config`); flags override it; `multipath.method` is set per run.
-    #[arg(long, value_name = "FILE.toml")]
-    pub config: Option<PathBuf>,
-    /// Static rover truth, ECEF m: X,Y,Z.
-    #[arg(long, value_name = "X,Y,Z", value_parser = crate::cli::parse_ecef, allow_hyphen_values = true)]
-    pub truth: Option<Ecef>,
-    /// Rover truth trajectory CSV (week, tow, x, y, z columns).
-    #[arg(long, value_name = "FILE")]
-    pub truth_csv: Option<PathBuf>,
-    /// Known baseline length, m (for the baseline-length discrepancy; default: from the truth).
-    #[arg(long, value_name = "M")]
-    pub baseline_length: Option<f64>,
+    pub run: RunArgs,
     /// Output folder (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out_dir: PathBuf,
@@ -118,22 +72,24 @@ impl CompareArgs {
         out_dir: impl Into<PathBuf>,
     ) -> Self {
         CompareArgs {
-            rover: rover.into(),
-            base: base.into(),
-            nav: nav.into(),
-            base_pos: None,
-            base_pos_llh: None,
-            base_pos_header: false,
-            mode: None,
-            freq: None,
-            elev_mask: None,
-            ratio: None,
-            fix_and_hold: false,
-            wav: WaveletArgs::default(),
-            config: None,
-            truth: None,
-            truth_csv: None,
-            baseline_length: None,
+            run: RunArgs {
+                rover: rover.into(),
+                base: base.into(),
+                nav: nav.into(),
+                base_pos: None,
+                base_pos_llh: None,
+                base_pos_header: false,
+                mode: None,
+                freq: None,
+                elev_mask: None,
+                ratio: None,
+                fix_and_hold: false,
+                wav: WaveletArgs::default(),
+                config: None,
+                truth: None,
+                truth_csv: None,
+                baseline_length: None,
+            },
             out_dir: out_dir.into(),
             summary: None,
             diag: None,
@@ -144,24 +100,9 @@ impl CompareArgs {
     /// The `solve` arguments of one strategy (`out` and `diag` are not used by compare).
     pub fn solve_args(&self, multipath: MultipathArg) -> SolveArgs {
         SolveArgs {
-            rover: self.rover.clone(),
-            base: self.base.clone(),
-            nav: self.nav.clone(),
-            base_pos: self.base_pos,
-            base_pos_llh: self.base_pos_llh,
-            base_pos_header: self.base_pos_header,
-            mode: self.mode,
-            freq: self.freq,
-            elev_mask: self.elev_mask,
-            ratio: self.ratio,
-            fix_and_hold: self.fix_and_hold,
+            run: self.run.clone(),
             multipath: Some(multipath),
-            wav: self.wav.clone(),
-            config: self.config.clone(),
             out: self.out_dir.join(strategy_name(multipath)).with_extension("pos"),
-            truth: self.truth,
-            truth_csv: self.truth_csv.clone(),
-            baseline_length: self.baseline_length,
             summary: None,
             diag: None,
         }
@@ -245,7 +186,12 @@ fn pos_options(args: &CompareArgs, base_pos_m: &Ecef, cfg: &Config) -> Vec<(Stri
     let mut options = vec![
         (
             "inp file".to_string(),
-            format!("{} (rover), {} (base), {}", args.rover.display(), args.base.display(), args.nav.display()),
+            format!(
+                "{} (rover), {} (base), {}",
+                args.run.rover.display(),
+                args.run.base.display(),
+                args.run.nav.display()
+            ),
         ),
         (
             "ref pos".to_string(),
@@ -261,12 +207,13 @@ fn pos_options(args: &CompareArgs, base_pos_m: &Ecef, cfg: &Config) -> Vec<(Stri
 pub fn run_with_inputs(args: &CompareArgs, inputs: &SolveInputs, progress: &Progress) -> Result<CompareRun, Error> {
     let (cfg_std, cfg_wav) = args.configs()?;
     std::fs::create_dir_all(&args.out_dir).map_err(|source| Error::Write { path: args.out_dir.clone(), source })?;
-    let files = [args.rover.display().to_string(), args.base.display().to_string(), args.nav.display().to_string()];
+    let files =
+        [args.run.rover.display().to_string(), args.run.base.display().to_string(), args.run.nav.display().to_string()];
     let (std_run, wav_run) = std::thread::scope(|s| {
         let (f1, f2) = (files.clone(), files.clone());
         let (c1, c2) = (cfg_std.clone(), cfg_wav.clone());
-        let h = s.spawn(move || run_one(inputs, c2, f2, args.baseline_length, args.diag, progress));
-        let a = run_one(inputs, c1, f1, args.baseline_length, args.diag, progress);
+        let h = s.spawn(move || run_one(inputs, c2, f2, args.run.baseline_length, args.diag, progress));
+        let a = run_one(inputs, c1, f1, args.run.baseline_length, args.diag, progress);
         let b = h.join().unwrap_or_else(|_| Err(Error::Argument("the WAV run panicked".into())));
         (a, b)
     });
@@ -291,11 +238,11 @@ pub fn run_with_inputs(args: &CompareArgs, inputs: &SolveInputs, progress: &Prog
         (&wavelet.epochs, wavelet.result.summary.clone()),
         &inputs.base_pos_m,
         inputs.truth.as_ref(),
-        args.baseline_length,
+        args.run.baseline_length,
     );
     let header: Vec<(String, String)> = vec![
-        ("rover".into(), args.rover.display().to_string()),
-        ("base".into(), args.base.display().to_string()),
+        ("rover".into(), args.run.rover.display().to_string()),
+        ("base".into(), args.run.base.display().to_string()),
         ("Standard options".into(), option_line(&cfg_std)),
         ("WAV options".into(), option_line(&cfg_wav)),
         (
@@ -326,7 +273,7 @@ pub fn run_with_inputs(args: &CompareArgs, inputs: &SolveInputs, progress: &Prog
         wavelet: &wavelet.epochs,
         base_pos_m: inputs.base_pos_m,
         truth: inputs.truth.as_ref(),
-        baseline_length_m: args.baseline_length,
+        baseline_length_m: args.run.baseline_length,
     };
     let formats = args.formats();
     if !formats.is_empty() {

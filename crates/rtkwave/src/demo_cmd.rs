@@ -40,8 +40,8 @@ pub fn run(args: &DemoArgs, make_progress: impl FnOnce(u64) -> Progress) -> Resu
             .ok_or_else(|| Error::Argument(format!("the simulation wrote no {prefix} file")))
     };
     let mut cmp = CompareArgs::new(find("rover.")?, find("base.")?, find("nav.")?, &args.out);
-    cmp.base_pos = Some(sim.base_ecef_m);
-    cmp.truth_csv = Some(find("truth.")?);
+    cmp.run.base_pos = Some(sim.base_ecef_m);
+    cmp.run.truth_csv = Some(find("truth.")?);
     cmp.summary = Some(args.out.join("summary.json"));
     compare_cmd::run(&cmp, make_progress)
 }

@@ -24,9 +24,9 @@ use std::path::{Path, PathBuf};
 /// A base position further than this from the base's own single point solution is rejected, m.
 pub const MAX_BASE_SPP_OFFSET_M: f64 = 100.0;
 
-/// Arguments of `rtkwave solve`.
+/// The inputs and processing options shared by `solve` and `compare` (same flag names in both).
 #[derive(Debug, Clone, Args)]
-pub struct SolveArgs {
+pub struct RunArgs {
     /// Rover observation file (RINEX 2.1x/3.0x, plain, .gz or CRINEX).
     #[arg(long, value_name = "FILE")]
     pub rover: PathBuf,
@@ -60,18 +60,12 @@ pub struct SolveArgs {
     /// Fix-and-hold (overrides the config file).
     #[arg(long)]
     pub fix_and_hold: bool,
-    /// Multipath correction (overrides the config file).
-    #[arg(long, value_enum)]
-    pub multipath: Option<MultipathArg>,
     /// Wavelet options (the WAV strategy).
     #[command(flatten)]
     pub wav: WaveletArgs,
     /// Options as TOML (see `rtkwave::config`); flags override it.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
-    /// Output trajectory, RTKLIB .pos format.
-    #[arg(long, value_name = "OUT.pos")]
-    pub out: PathBuf,
     /// Static rover truth, ECEF m: X,Y,Z.
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_ecef, allow_hyphen_values = true)]
     pub truth: Option<Ecef>,
@@ -81,6 +75,20 @@ pub struct SolveArgs {
     /// Known baseline length, m (for the baseline-length discrepancy; default: from the truth).
     #[arg(long, value_name = "M")]
     pub baseline_length: Option<f64>,
+}
+
+/// Arguments of `rtkwave solve`.
+#[derive(Debug, Clone, Args)]
+pub struct SolveArgs {
+    /// Inputs and processing options.
+    #[command(flatten)]
+    pub run: RunArgs,
+    /// Multipath correction (overrides the config file).
+    #[arg(long, value_enum)]
+    pub multipath: Option<MultipathArg>,
+    /// Output trajectory, RTKLIB .pos format.
+    #[arg(long, value_name = "OUT.pos")]
+    pub out: PathBuf,
     /// Summary as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub summary: Option<PathBuf>,
@@ -188,9 +196,9 @@ pub fn parse_llh(s: &str) -> Result<Ecef, String> {
     Ok(Geodetic::from_degrees(v[0], v[1], v[2]).to_ecef())
 }
 
-impl SolveArgs {
+impl RunArgs {
     /// The configuration: the TOML file (if any) with the flags applied over it.
-    pub fn config(&self) -> Result<Config, Error> {
+    pub fn config(&self, multipath: Option<MultipathArg>) -> Result<Config, Error> {
         let mut cfg = match &self.config {
             Some(p) => Config::load(p).map_err(|e| Error::Argument(e.to_string()))?,
             None => Config::default(),
@@ -217,7 +225,7 @@ impl SolveArgs {
         if self.fix_and_hold {
             cfg.ambiguity.fix_and_hold = true;
         }
-        if let Some(m) = self.multipath {
+        if let Some(m) = multipath {
             cfg.multipath.method = match m {
                 MultipathArg::None => MultipathMethod::None,
                 MultipathArg::Wavelet => MultipathMethod::Wavelet,
@@ -226,6 +234,13 @@ impl SolveArgs {
         self.wav.apply(&mut cfg.multipath);
         cfg.validate().map_err(|e| Error::Argument(e.to_string()))?;
         Ok(cfg)
+    }
+}
+
+impl SolveArgs {
+    /// The configuration: the TOML file (if any) with the flags applied over it.
+    pub fn config(&self) -> Result<Config, Error> {
+        self.run.config(self.multipath)
     }
 }
 
@@ -248,23 +263,23 @@ pub struct SolveInputs {
 
 /// Reads the files named by `args` and settles the base position and the truth.
 pub fn load_inputs(args: &SolveArgs) -> Result<SolveInputs, Error> {
-    let rover = rtkwave_rinex_io::read_obs(&args.rover)?;
-    let base = rtkwave_rinex_io::read_obs(&args.base)?;
-    let nav = rtkwave_rinex_io::read_nav(&args.nav)?;
+    let rover = rtkwave_rinex_io::read_obs(&args.run.rover)?;
+    let base = rtkwave_rinex_io::read_obs(&args.run.base)?;
+    let nav = rtkwave_rinex_io::read_nav(&args.run.nav)?;
     let mut warnings = Vec::new();
     for (file, w) in
-        rover.warnings.iter().map(|w| (&args.rover, w)).chain(base.warnings.iter().map(|w| (&args.base, w)))
+        rover.warnings.iter().map(|w| (&args.run.rover, w)).chain(base.warnings.iter().map(|w| (&args.run.base, w)))
     {
         warnings.push(format!("{}: {w}", file.display()));
     }
     let base_pos_m =
-        match (args.base_pos, args.base_pos_llh, args.base_pos_header) {
+        match (args.run.base_pos, args.run.base_pos_llh, args.run.base_pos_header) {
             (Some(p), _, _) | (None, Some(p), _) => p,
             (None, None, true) => {
                 base.header.approx_position_m.filter(|p| (6.0e6..7.0e6).contains(&p.norm())).ok_or_else(|| {
                     Error::Argument(format!(
                         "{}: --base-pos-header given but the header has no usable APPROX POSITION XYZ",
-                        args.base.display()
+                        args.run.base.display()
                     ))
                 })?
             }
@@ -273,7 +288,7 @@ pub fn load_inputs(args: &SolveArgs) -> Result<SolveInputs, Error> {
                     .into(),
             )),
         };
-    let truth = match (&args.truth, &args.truth_csv) {
+    let truth = match (&args.run.truth, &args.run.truth_csv) {
         (Some(p), _) => Some(Truth::Static(*p)),
         (None, Some(path)) => Some(Truth::from_csv(path).map_err(|e| Error::Argument(e.to_string()))?),
         (None, None) => None,
@@ -409,9 +424,9 @@ fn display(p: &Path) -> String {
 pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
     let cfg = args.config()?;
     let inputs = load_inputs(args)?;
-    let files = [display(&args.rover), display(&args.base), display(&args.nav)];
+    let files = [display(&args.run.rover), display(&args.run.base), display(&args.run.nav)];
     let mut diag = args.diag.as_ref().map(|p| crate::diag::DiagWriter::new(p));
-    let result = run_engine(&inputs, &cfg, files, args.baseline_length, |sol, engine| {
+    let result = run_engine(&inputs, &cfg, files, args.run.baseline_length, |sol, engine| {
         if let Some(d) = diag.as_mut() {
             d.push(sol, engine);
         }
@@ -419,7 +434,12 @@ pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
     let mut options = vec![
         (
             "inp file".to_string(),
-            format!("{} (rover), {} (base), {}", args.rover.display(), args.base.display(), args.nav.display()),
+            format!(
+                "{} (rover), {} (base), {}",
+                args.run.rover.display(),
+                args.run.base.display(),
+                args.run.nav.display()
+            ),
         ),
         ("ref pos".to_string(), {
             let g = Geodetic::from_ecef(&inputs.base_pos_m);

@@ -153,7 +153,7 @@ fn base_position_llh_and_negative_values_work_as_typed() {
         "--out",
         &out("mat_llh.pos"),
     ]);
-    let p = a.base_pos_llh.unwrap();
+    let p = a.run.base_pos_llh.unwrap();
     assert!((p - rtkwave::cli::parse_ecef(MAT_BASE).unwrap()).norm() < 0.002);
     let s = solve_cmd::run(&a).unwrap();
     assert_eq!(s.wrong_fixes, Some(0));
@@ -180,7 +180,7 @@ fn bad_inputs_give_clear_errors() {
     assert!(e.contains("base position is missing"), "{e}");
     // A base position far from the base's own SPP (the rover's truth of another data set).
     let mut a2 = a.clone();
-    a2.base_pos = Some(rtkwave::cli::parse_ecef("4789113.0077,176610.1555,4195134.8091").unwrap());
+    a2.run.base_pos = Some(rtkwave::cli::parse_ecef("4789113.0077,176610.1555,4195134.8091").unwrap());
     let e = solve_cmd::run(&a2).unwrap_err().to_string();
     assert!(e.contains("from the base's own single point position"), "{e}");
     // No common epochs: UPC rover against the 2024 base.
