@@ -18,7 +18,7 @@
 use crate::engine::{ambiguity_key, Engine, EpochOutcome, EpochSolution};
 use crate::solve_summary::{SolveSummary, WRONG_FIX_THRESHOLD_M};
 use crate::truth::Truth;
-use rtkwave_core::{coords::ecef_vector_to_enu, Ecef, Geodetic, GpsTime};
+use rtkwave_core::{Ecef, GpsTime};
 use rtkwave_differencing::{DdKind, PairId};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -470,41 +470,32 @@ pub struct TruthErrors {
     pub max_3d_m: f64,
 }
 
-/// The ENU error of `pos` against the truth at `t`, m.
+/// The ENU error of `pos` against the truth at `t`, m ([`Truth::enu_error_m`] as an array).
 pub fn enu_error_m(truth: &Truth, t: GpsTime, pos: &Ecef) -> Option<[f64; 3]> {
-    let tp = truth.at(t)?;
-    let e = ecef_vector_to_enu(&(pos - tp), &Geodetic::from_ecef(&tp));
-    Some([e.x, e.y, e.z])
+    truth.enu_error_m(t, pos).map(|e| [e.x, e.y, e.z])
 }
 
-/// Position errors of one run against the truth (None: no epoch with both).
+/// Position errors of one run against the truth (None: no epoch with both), accumulated by
+/// [`crate::summary::ErrorStats`] like every other error figure of the crate.
 pub fn truth_errors(epochs: &[EpochRecord], truth: &Truth, set: EpochSet) -> Option<TruthErrors> {
-    let (mut n, mut sum, mut sq, mut max) = (0usize, [0.0; 3], [0.0; 3], 0.0f64);
+    let mut stats = crate::summary::ErrorStats::default();
     for e in epochs.iter().filter(|e| e.has_solution()) {
         if set == EpochSet::Fixed && e.outcome != EpochOutcome::Fixed {
             continue;
         }
-        let Some(d) = enu_error_m(truth, e.time, &e.pos_m) else { continue };
-        n += 1;
-        for k in 0..3 {
-            sum[k] += d[k];
-            sq[k] += d[k] * d[k];
+        if let Some(d) = truth.enu_error_m(e.time, &e.pos_m) {
+            stats.push(&d);
         }
-        max = max.max((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
     }
-    if n == 0 {
-        return None;
-    }
-    let nf = n as f64;
-    let rms = [(sq[0] / nf).sqrt(), (sq[1] / nf).sqrt(), (sq[2] / nf).sqrt()];
+    let f = stats.figures()?;
     Some(TruthErrors {
-        epochs: n,
-        enu_mean_m: [sum[0] / nf, sum[1] / nf, sum[2] / nf],
-        enu_rms_m: rms,
-        h_rms_m: ((sq[0] + sq[1]) / nf).sqrt(),
-        v_rms_m: rms[2],
-        rms_3d_m: ((sq[0] + sq[1] + sq[2]) / nf).sqrt(),
-        max_3d_m: max,
+        epochs: f.n,
+        enu_mean_m: f.enu_mean_m,
+        enu_rms_m: f.enu_rms_m,
+        h_rms_m: f.h_rms_m,
+        v_rms_m: f.v_rms_m,
+        rms_3d_m: f.rms_3d_m,
+        max_3d_m: f.max_3d_m,
     })
 }
 

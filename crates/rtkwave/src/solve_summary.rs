@@ -10,7 +10,7 @@
 use crate::engine::{EpochOutcome, EpochSolution};
 use crate::summary::{ErrorFigures, ErrorStats};
 use crate::truth::Truth;
-use rtkwave_core::{coords::ecef_vector_to_enu, Ecef, Geodetic, GpsTime};
+use rtkwave_core::{Ecef, GpsTime};
 use rtkwave_differencing::{DdKind, PairId};
 use std::fmt;
 
@@ -209,8 +209,7 @@ impl SummaryBuilder {
 
     /// The ENU error of `pos` against the truth at `t` (frame at the truth), m.
     pub fn error_enu_m(&self, t: GpsTime, pos: &Ecef) -> Option<Ecef> {
-        let truth = self.truth.as_ref()?.at(t)?;
-        Some(ecef_vector_to_enu(&(pos - truth), &Geodetic::from_ecef(&truth)))
+        self.truth.as_ref()?.enu_error_m(t, pos)
     }
 
     /// Adds one epoch.

@@ -90,6 +90,11 @@ impl Truth {
         }
     }
 
+    /// The error of `pos` against the truth at `t`, (east, north, up) in the local frame of the truth, m.
+    pub fn enu_error_m(&self, t: GpsTime, pos: &Ecef) -> Option<Ecef> {
+        Some(rtkwave_orbit::spp::enu_error_m(pos, &self.at(t)?))
+    }
+
     /// Reads a trajectory CSV (see the module docs for the columns).
     pub fn from_csv(path: &Path) -> Result<Truth, TruthError> {
         let text = std::fs::read_to_string(path).map_err(|source| TruthError::Io { path: path.into(), source })?;
