@@ -4,45 +4,13 @@
 
 mod common;
 
-use common::{key, Scenario, L1_M, L2_M};
+use common::{inverse, key, Scenario, L1_M, L2_M};
 use proptest::prelude::*;
 use rtkwave_kalman::faer::Mat;
 use rtkwave_kalman::{
     AmbiguityKey, DdAmbiguityColumns, Dynamics, FilterConfig, FixStatus, KalmanError, KalmanFilter, PartialFixing,
     Prediction,
 };
-
-fn inverse(q: &Mat<f64>) -> Mat<f64> {
-    let n = q.nrows();
-    let mut a = q.clone();
-    let mut inv = Mat::<f64>::identity(n, n);
-    for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap();
-        for k in 0..n {
-            let t = a[(c, k)];
-            a[(c, k)] = a[(p, k)];
-            a[(p, k)] = t;
-            let t = inv[(c, k)];
-            inv[(c, k)] = inv[(p, k)];
-            inv[(p, k)] = t;
-        }
-        let d = a[(c, c)];
-        for k in 0..n {
-            a[(c, k)] /= d;
-            inv[(c, k)] /= d;
-        }
-        for r in 0..n {
-            if r != c {
-                let f = a[(r, c)];
-                for k in 0..n {
-                    a[(r, k)] -= f * a[(c, k)];
-                    inv[(r, k)] -= f * inv[(c, k)];
-                }
-            }
-        }
-    }
-    inv
-}
 
 fn filter(dynamics: Dynamics, sats: usize, freqs: usize) -> KalmanFilter {
     let mut cfg = FilterConfig::new(dynamics);

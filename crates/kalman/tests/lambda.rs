@@ -2,43 +2,13 @@
 
 mod common;
 
+use common::inverse;
+
 use proptest::prelude::*;
 use rtkwave_kalman::faer::Mat;
 use rtkwave_kalman::{bootstrap_success_rate, Lambda};
 
 /// Inverse of a small SPD matrix by Gauss–Jordan (independent of the crate's code).
-fn inverse(q: &Mat<f64>) -> Mat<f64> {
-    let n = q.nrows();
-    let mut a = q.clone();
-    let mut inv = Mat::<f64>::identity(n, n);
-    for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap();
-        for k in 0..n {
-            let t = a[(c, k)];
-            a[(c, k)] = a[(p, k)];
-            a[(p, k)] = t;
-            let t = inv[(c, k)];
-            inv[(c, k)] = inv[(p, k)];
-            inv[(p, k)] = t;
-        }
-        let d = a[(c, c)];
-        for k in 0..n {
-            a[(c, k)] /= d;
-            inv[(c, k)] /= d;
-        }
-        for r in 0..n {
-            if r != c {
-                let f = a[(r, c)];
-                for k in 0..n {
-                    a[(r, k)] -= f * a[(c, k)];
-                    inv[(r, k)] -= f * inv[(c, k)];
-                }
-            }
-        }
-    }
-    inv
-}
-
 fn norm2(qi: &Mat<f64>, a: &[f64], z: &[f64]) -> f64 {
     let n = a.len();
     let mut s = 0.0;

@@ -451,24 +451,8 @@ pub enum EpochSet {
     Fixed,
 }
 
-/// Position errors against the truth (ENU at the truth point).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct TruthErrors {
-    /// Epochs with a solution and a truth.
-    pub epochs: usize,
-    /// Mean error E/N/U, m.
-    pub enu_mean_m: [f64; 3],
-    /// RMS error E/N/U, m.
-    pub enu_rms_m: [f64; 3],
-    /// Horizontal RMS, m.
-    pub h_rms_m: f64,
-    /// Vertical RMS, m.
-    pub v_rms_m: f64,
-    /// 3D RMS, m.
-    pub rms_3d_m: f64,
-    /// Largest 3D error, m.
-    pub max_3d_m: f64,
-}
+/// Position errors against the truth (ENU at the truth point): the crate's one error-figures type.
+pub type TruthErrors = crate::summary::ErrorFigures;
 
 /// The ENU error of `pos` against the truth at `t`, m ([`Truth::enu_error_m`] as an array).
 pub fn enu_error_m(truth: &Truth, t: GpsTime, pos: &Ecef) -> Option<[f64; 3]> {
@@ -487,16 +471,7 @@ pub fn truth_errors(epochs: &[EpochRecord], truth: &Truth, set: EpochSet) -> Opt
             stats.push(&d);
         }
     }
-    let f = stats.figures()?;
-    Some(TruthErrors {
-        epochs: f.n,
-        enu_mean_m: f.enu_mean_m,
-        enu_rms_m: f.enu_rms_m,
-        h_rms_m: f.h_rms_m,
-        v_rms_m: f.v_rms_m,
-        rms_3d_m: f.rms_3d_m,
-        max_3d_m: f.max_3d_m,
-    })
+    stats.figures()
 }
 
 /// The figures of one strategy.

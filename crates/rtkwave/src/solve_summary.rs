@@ -45,7 +45,7 @@ impl ErrorBlock {
         let Some(f) = f else { return ErrorBlock::default() };
         let var = |k: usize| (f.enu_rms_m[k].powi(2) - f.enu_mean_m[k].powi(2)).max(0.0);
         ErrorBlock {
-            epochs: f.n,
+            epochs: f.epochs,
             error_enu_mean_m: Some(f.enu_mean_m),
             error_enu_rms_m: Some(f.enu_rms_m),
             error_h_rms_m: Some(f.h_rms_m),

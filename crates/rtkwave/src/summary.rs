@@ -22,7 +22,7 @@ pub struct ErrorStats {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct ErrorFigures {
     /// Epochs counted.
-    pub n: usize,
+    pub epochs: usize,
     /// Mean error, east/north/up, m.
     pub enu_mean_m: [f64; 3],
     /// RMS error, east/north/up, m.
@@ -66,7 +66,7 @@ impl ErrorStats {
         let n = self.n as f64;
         let ms = [self.sum_sq[0] / n, self.sum_sq[1] / n, self.sum_sq[2] / n];
         Some(ErrorFigures {
-            n: self.n,
+            epochs: self.n,
             enu_mean_m: [self.sum[0] / n, self.sum[1] / n, self.sum[2] / n],
             enu_rms_m: [ms[0].sqrt(), ms[1].sqrt(), ms[2].sqrt()],
             h_rms_m: (ms[0] + ms[1]).sqrt(),

@@ -156,3 +156,37 @@ impl Scenario {
         }
     }
 }
+
+/// Dense inverse by Gauss–Jordan elimination with partial pivoting: an independent reference for the tests.
+#[allow(dead_code)]
+pub fn inverse(q: &faer::Mat<f64>) -> faer::Mat<f64> {
+    let n = q.nrows();
+    let mut a = q.clone();
+    let mut inv = faer::Mat::<f64>::identity(n, n);
+    for c in 0..n {
+        let p = (c..n).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap();
+        for k in 0..n {
+            let t = a[(c, k)];
+            a[(c, k)] = a[(p, k)];
+            a[(p, k)] = t;
+            let t = inv[(c, k)];
+            inv[(c, k)] = inv[(p, k)];
+            inv[(p, k)] = t;
+        }
+        let d = a[(c, c)];
+        for k in 0..n {
+            a[(c, k)] /= d;
+            inv[(c, k)] /= d;
+        }
+        for r in 0..n {
+            if r != c {
+                let f = a[(r, c)];
+                for k in 0..n {
+                    a[(r, k)] -= f * a[(c, k)];
+                    inv[(r, k)] -= f * inv[(c, k)];
+                }
+            }
+        }
+    }
+    inv
+}
