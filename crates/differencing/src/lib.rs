@@ -10,7 +10,8 @@
 //!   frequency), the stable key of a DD.
 //! - [`config`]: [`DdConfig`]: signals with attribute priorities, elevation mask, weighting
 //!   σ² = a² + b²/sin²e, reference hysteresis, slip thresholds, epoch tolerance.
-//! - [`source`]: [`SatelliteSource`], how satellite states come in (any closure, or the orbit crate's store).
+//! - [`source`]: [`SatelliteSource`], how satellite states come in (any closure, the orbit crate's store, or
+//!   [`CachedEphemerides`]: the store through one epoch's table of states).
 //! - [`geometry`]: per-receiver timing (emission time, Sagnac), range, line of sight, elevation, clock.
 //! - [`matching`]: [`match_epochs`], nearest-time pairing of base and rover tags.
 //! - [`slip`]: [`SlipDetector`] and [`SlipFlags`]: LLI, geometry-free, phase-minus-code, Doppler.
@@ -43,4 +44,4 @@ pub use matching::{match_epochs, EpochMatch};
 pub use reference::choose_reference;
 pub use rereference::rereference;
 pub use slip::{SlipDetector, SlipFlags};
-pub use source::SatelliteSource;
+pub use source::{CachedEphemerides, SatelliteSource};

@@ -1,5 +1,6 @@
 //! How satellite states come in: a small trait, implemented by any `Fn(SatId, GpsTime) -> Option<SatState>`
-//! closure (synthetic geometry in tests) and by `rtkwave-orbit`'s broadcast [`EphemerisStore`].
+//! closure (synthetic geometry in tests), by `rtkwave-orbit`'s broadcast [`EphemerisStore`], and by
+//! [`CachedEphemerides`] (the store through one epoch's table of states, evaluated once per satellite).
 //!
 //! **One record per epoch.** Both receivers of an epoch must see a satellite through the same ephemeris
 //! record: broadcast clock (and orbit) polynomials of consecutive records differ by up to a few ns, which
@@ -8,7 +9,7 @@
 //! selection time common to both receivers (the rover's time tag).
 
 use rtkwave_core::{GpsTime, SatId, SatState};
-use rtkwave_orbit::EphemerisStore;
+use rtkwave_orbit::{EphemerisStore, EpochStates};
 
 /// A source of satellite states.
 pub trait SatelliteSource {
@@ -60,5 +61,31 @@ impl SatelliteSource for EphemerisStore {
     /// `sat_state` returns as `clock_bias_s` (same function, `broadcast::clock_at`).
     fn clock_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<f64> {
         rtkwave_orbit::broadcast::clock_at(self.select(sat, t_select).ok()?, t_emission).ok().map(|(bias, _)| bias)
+    }
+}
+
+/// The broadcast ephemerides through one epoch's [`EpochStates`] table (`rtkwave-orbit`): states by the table's
+/// second-order expansion about each satellite's single exact evaluation of the epoch, the store's exact
+/// evaluation for what the table cannot serve (another selection time, a missing satellite, an emission beyond
+/// `rtkwave_orbit::epoch_states::MAX_EXPANSION_S`). Same values as [`EphemerisStore`] to ≈ 5·10⁻⁸ m.
+#[derive(Debug, Clone, Copy)]
+pub struct CachedEphemerides<'a> {
+    /// The exact source.
+    pub store: &'a EphemerisStore,
+    /// The epoch's table (filled for the rover epoch being differenced).
+    pub states: &'a EpochStates,
+}
+
+impl SatelliteSource for CachedEphemerides<'_> {
+    fn state_at(&self, sat: SatId, t_emission: GpsTime) -> Option<SatState> {
+        self.store.state_at(sat, t_emission)
+    }
+
+    fn state_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<SatState> {
+        self.states.state_at(sat, t_emission, t_select).or_else(|| self.store.state_selected(sat, t_emission, t_select))
+    }
+
+    fn clock_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<f64> {
+        self.states.clock_at(sat, t_emission, t_select).or_else(|| self.store.clock_selected(sat, t_emission, t_select))
     }
 }

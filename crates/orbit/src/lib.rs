@@ -8,6 +8,8 @@
 //! - [`store`]: [`EphemerisStore`], the records of a navigation file indexed per satellite, and the selection
 //!   rule (healthy, inside the fit interval, IODC/IODE consistent, nearest t_oe).
 //! - [`emission`]: emission time from the pseudorange; Earth rotation during the signal's flight.
+//! - [`epoch_states`]: [`EpochStates`], every satellite's state of one epoch evaluated once and served by a
+//!   second-order expansion to the rover SPP and both receivers' double-difference geometry.
 //! - [`iono`]: Klobuchar ionosphere (IS-GPS-200 §20.3.3.5.2.5).
 //! - [`tropo`]: Saastamoinen troposphere with a standard atmosphere.
 //! - [`dop`]: dilutions of precision.
@@ -20,6 +22,7 @@
 pub mod broadcast;
 pub mod dop;
 pub mod emission;
+pub mod epoch_states;
 pub mod error;
 pub mod group_delay;
 pub mod iono;
@@ -29,9 +32,10 @@ pub mod tropo;
 
 pub use dop::Dops;
 pub use emission::{range_with_earth_rotation, rotate_earth, Emission};
+pub use epoch_states::{CachedSat, EpochStates};
 pub use error::OrbitError;
 pub use group_delay::{clock_bias_for_s, ClockSignal};
-pub use spp::{CodeCombination, SkipCounts, SppConfig, SppResidual, SppSolution, SppSolver};
+pub use spp::{CodeCombination, SkipCounts, SppConfig, SppResidual, SppSeed, SppSolution, SppSolver};
 pub use store::{EphemerisStore, SelectionPolicy};
 
 #[cfg(test)]

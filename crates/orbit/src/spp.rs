@@ -12,11 +12,22 @@
 //! State: x, y, z (ECEF m) and c·dt_r for GPS. Other constellations are counted and skipped for now; a
 //! further system adds one inter-system clock column (see [`SppSolver::solve`]).
 //!
+//! The elevation, azimuth, weight and both atmospheric delays of each satellite are evaluated at the first
+//! iterate near the surface and re-evaluated only when the estimate moves by more than
+//! [`ATMOSPHERE_REUSE_M`]: per metre of height the Saastamoinen delay changes by ≈ 0.3 mm at the zenith and
+//! ≈ 1.7 mm at 10° elevation, the Klobuchar delay and the angles by far less, so the model at the converged
+//! estimate is within ≈ 2 mm of the one used, against a code noise of decimetres. A seeded epoch then evaluates
+//! them once instead of once per iteration.
+//!
+//! [`SppSolver::solve_with_states`] takes the satellite states from an [`EpochStates`] table shared with the
+//! double differences, and an [`SppSeed`] with the receiver clock (the previous epoch's solution), which
+//! saves the iteration that would find the clock.
+//!
 //! All buffers are fixed-size arrays inside [`SppSolver`] and [`SppSolution`]: no heap allocation per epoch.
 
-use crate::emission::range_with_earth_rotation;
+use crate::emission::{range_with_earth_rotation, Emission};
 use crate::group_delay::{clock_bias_for_s, ClockSignal, GAMMA_L1_L2};
-use crate::{dop, iono, tropo, Dops, EphemerisStore, OrbitError};
+use crate::{dop, iono, tropo, Dops, EphemerisStore, EpochStates, OrbitError};
 use nalgebra::{Matrix4, Vector4};
 use rtkwave_core::constants::SPEED_OF_LIGHT_M_S;
 use rtkwave_core::coords::{ecef_to_enu_rotation, ecef_vector_to_enu};
@@ -29,6 +40,17 @@ const N_UNKNOWNS: usize = 4;
 /// Below this distance from the Earth's centre, m, the estimate is not yet a position on the Earth: no mask, no
 /// atmosphere, unit weights.
 const NEAR_SURFACE_M: f64 = 6.0e6;
+/// The atmosphere, angles and weights are re-evaluated when the estimate moved more than this, m (module docs).
+pub const ATMOSPHERE_REUSE_M: f64 = 1.0;
+
+/// A starting point for [`SppSolver::solve_with_states`]: a position and, when known, the receiver clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SppSeed {
+    /// Position, ECEF m.
+    pub pos_m: Ecef,
+    /// Receiver clock bias, s (None: start at 0).
+    pub clock_bias_s: Option<f64>,
+}
 
 /// Which code measurement to use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -173,6 +195,14 @@ struct Candidate {
     iono_scale: f64,
     /// Noise of the code used relative to one code.
     sigma_scale: f64,
+    /// Below the elevation mask at the last atmosphere evaluation.
+    below_mask: bool,
+    /// Azimuth, elevation (rad), Klobuchar and Saastamoinen delays (m) and weight (1/m²) at the last evaluation.
+    azimuth_rad: f64,
+    elevation_rad: f64,
+    iono_m: f64,
+    tropo_m: f64,
+    weight: f64,
 }
 
 impl Candidate {
@@ -182,6 +212,12 @@ impl Candidate {
         sat_pos_m: Ecef::new(0.0, 0.0, 0.0),
         iono_scale: 0.0,
         sigma_scale: 1.0,
+        below_mask: false,
+        azimuth_rad: 0.0,
+        elevation_rad: 0.0,
+        iono_m: 0.0,
+        tropo_m: 0.0,
+        weight: 1.0,
     };
 }
 
@@ -191,6 +227,8 @@ pub struct SppSolver {
     config: SppConfig,
     candidates: [Candidate; MAX_SATS],
     residuals: [SppResidual; MAX_SATS],
+    /// Where the candidates' atmosphere, angles and weights were last evaluated (this solve).
+    atmosphere_at: Option<Ecef>,
 }
 
 /// Code attributes tried on L1 for [`CodeCombination::L1`], in order.
@@ -221,7 +259,12 @@ fn code_of(obs: &SatObs, code: CodeCombination) -> Option<(f64, ClockSignal)> {
 impl SppSolver {
     /// A solver with `config`.
     pub fn new(config: SppConfig) -> Self {
-        SppSolver { config, candidates: [Candidate::EMPTY; MAX_SATS], residuals: [SppResidual::EMPTY; MAX_SATS] }
+        SppSolver {
+            config,
+            candidates: [Candidate::EMPTY; MAX_SATS],
+            residuals: [SppResidual::EMPTY; MAX_SATS],
+            atmosphere_at: None,
+        }
     }
 
     /// The configuration.
@@ -244,7 +287,32 @@ impl SppSolver {
         klobuchar: Option<&KlobucharParams>,
         seed: Option<&Ecef>,
     ) -> Result<SppSolution, OrbitError> {
+        let seed = seed.map(|p| SppSeed { pos_m: *p, clock_bias_s: None });
+        self.solve_impl(epoch, |sat, t, p| store.emission_state(sat, t, p), klobuchar, seed)
+    }
+
+    /// [`Self::solve`] with the satellite states of `states` (filled for this epoch; the store serves what the
+    /// table cannot, see [`EpochStates::emission_state`]) and a seed that may carry the receiver clock.
+    pub fn solve_with_states(
+        &mut self,
+        epoch: &ObsEpoch,
+        store: &EphemerisStore,
+        states: &EpochStates,
+        klobuchar: Option<&KlobucharParams>,
+        seed: Option<&SppSeed>,
+    ) -> Result<SppSolution, OrbitError> {
+        self.solve_impl(epoch, |sat, t, p| states.emission_state(store, sat, t, p), klobuchar, seed.copied())
+    }
+
+    fn solve_impl<'a>(
+        &mut self,
+        epoch: &ObsEpoch,
+        emission: impl Fn(SatId, GpsTime, f64) -> Result<Emission<'a>, OrbitError>,
+        klobuchar: Option<&KlobucharParams>,
+        seed: Option<SppSeed>,
+    ) -> Result<SppSolution, OrbitError> {
         let cfg = self.config;
+        self.atmosphere_at = None;
         let mut skipped = SkipCounts::default();
         let mut n_cand = 0usize;
         for obs in &epoch.sats {
@@ -256,7 +324,7 @@ impl SppSolver {
                 skipped.no_code += 1;
                 continue;
             };
-            let Ok(em) = store.emission_state(obs.sat, epoch.time, p_m) else {
+            let Ok(em) = emission(obs.sat, epoch.time, p_m) else {
                 skipped.no_ephemeris += 1;
                 continue;
             };
@@ -271,6 +339,7 @@ impl SppSolver {
                 sat_pos_m: em.state.pos_m,
                 iono_scale: if signal == ClockSignal::L1 { 1.0 } else { 0.0 },
                 sigma_scale: if signal == ClockSignal::IonoFreeL1L2 { IONO_FREE_NOISE_FACTOR } else { 1.0 },
+                ..Candidate::EMPTY
             };
             n_cand += 1;
         }
@@ -288,8 +357,9 @@ impl SppSolver {
 
         let mut x = Vector4::new(0.0, 0.0, 0.0, 0.0);
         if let Some(s) = seed {
-            if s.iter().all(|v| v.is_finite()) {
-                x = Vector4::new(s.x, s.y, s.z, 0.0);
+            if s.pos_m.iter().all(|v| v.is_finite()) {
+                let clock_m = s.clock_bias_s.filter(|c| c.is_finite()).map_or(0.0, |c| c * SPEED_OF_LIGHT_M_S);
+                x = Vector4::new(s.pos_m.x, s.pos_m.y, s.pos_m.z, clock_m);
             }
         }
         let klob = if cfg.ionosphere { klobuchar } else { None };
@@ -349,45 +419,67 @@ impl SppSolver {
         let cfg = &self.config;
         let rx = Ecef::new(x[0], x[1], x[2]);
         let on_earth = rx.norm() > NEAR_SURFACE_M;
-        let geo = Geodetic::from_ecef(&rx);
-        // The local frame once per iteration (what `coords::azimuth_elevation` would recompute per satellite).
-        let enu_rot = ecef_to_enu_rotation(&geo);
-        let site = tropo::SaastamoinenSite::new(geo.lat_rad, geo.height_m, cfg.relative_humidity);
+        // Re-evaluate the atmosphere, angles and weights only when the estimate moved (module docs).
+        let evaluate = on_earth && self.atmosphere_at.is_none_or(|p| (p - rx).norm() > ATMOSPHERE_REUSE_M);
+        let frame = evaluate.then(|| {
+            let geo = Geodetic::from_ecef(&rx);
+            // The local frame once per evaluation (what `coords::azimuth_elevation` would recompute per satellite).
+            (
+                geo,
+                ecef_to_enu_rotation(&geo),
+                tropo::SaastamoinenSite::new(geo.lat_rad, geo.height_m, cfg.relative_humidity),
+            )
+        });
         let mut normal = Matrix4::<f64>::zeros();
         let mut rhs = Vector4::<f64>::zeros();
         let mut n_used = 0usize;
         let mut below = 0usize;
-        for c in &self.candidates[..n_cand] {
+        for c in &mut self.candidates[..n_cand] {
             let (range, sat_rot) = range_with_earth_rotation(&rx, &c.sat_pos_m);
             if range.is_nan() || range <= 0.0 {
                 continue;
             }
             let los = (sat_rot - rx) / range;
-            let (mut az, mut el, mut iono_m, mut tropo_m, mut weight) =
-                (0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 1.0);
-            if on_earth {
-                (az, el) = azimuth_elevation_in(&enu_rot, &(sat_rot - rx));
-                if el < cfg.elevation_mask_rad {
-                    below += 1;
-                    continue;
-                }
-                if let Some(k) = klob {
-                    iono_m = c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el);
-                }
-                if cfg.troposphere {
-                    tropo_m = site.delay_m(el);
-                }
+            if let Some((geo, enu_rot, site)) = &frame {
+                let (az, el) = azimuth_elevation_in(enu_rot, &(sat_rot - rx));
+                c.azimuth_rad = az;
+                c.elevation_rad = el;
+                c.below_mask = el < cfg.elevation_mask_rad;
+                c.iono_m = match klob {
+                    Some(k) if !c.below_mask => {
+                        c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el)
+                    }
+                    _ => 0.0,
+                };
+                c.tropo_m = if cfg.troposphere && !c.below_mask { site.delay_m(el) } else { 0.0 };
                 let s = el.sin();
                 let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);
-                weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
+                c.weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
+            } else if !on_earth {
+                (c.azimuth_rad, c.elevation_rad, c.iono_m, c.tropo_m, c.weight, c.below_mask) =
+                    (0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 1.0, false);
             }
-            let v = c.corrected_m - (range + x[3] + iono_m + tropo_m);
+            if c.below_mask {
+                below += 1;
+                continue;
+            }
+            let v = c.corrected_m - (range + x[3] + c.iono_m + c.tropo_m);
             let h = Vector4::new(-los.x, -los.y, -los.z, 1.0);
-            normal += h * h.transpose() * weight;
-            rhs += h * (weight * v);
-            self.residuals[n_used] =
-                SppResidual { sat: c.sat, residual_m: v, azimuth_rad: az, elevation_rad: el, weight, iono_m, tropo_m };
+            normal += h * h.transpose() * c.weight;
+            rhs += h * (c.weight * v);
+            self.residuals[n_used] = SppResidual {
+                sat: c.sat,
+                residual_m: v,
+                azimuth_rad: c.azimuth_rad,
+                elevation_rad: c.elevation_rad,
+                weight: c.weight,
+                iono_m: c.iono_m,
+                tropo_m: c.tropo_m,
+            };
             n_used += 1;
+        }
+        if evaluate {
+            self.atmosphere_at = Some(rx);
         }
         (n_used, below, normal, rhs)
     }

@@ -30,13 +30,14 @@ use crate::fix_validation::{fixed_redundancy, max_normalized_fixed_residual, Fix
 use crate::multipath::{MultipathCorrector, SeriesKey};
 use rtkwave_core::{coords::ecef_to_enu_rotation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId};
 use rtkwave_differencing::{
-    DdConfig, DdEpoch, DdKind, Differencer, DifferencingError, FreqId, NoiseModel, PairId, ReceiverInput, SignalSpec,
+    CachedEphemerides, DdConfig, DdEpoch, DdKind, Differencer, DifferencingError, FreqId, NoiseModel, PairId,
+    ReceiverInput, SignalSpec,
 };
 use rtkwave_kalman::{
     AmbiguityKey, DdAmbiguity, Dynamics, FilterConfig, FilterState, FixStatus, KalmanFilter, MeasurementModel,
     PartialFixing, Prediction,
 };
-use rtkwave_orbit::{EphemerisStore, SppConfig, SppSolver};
+use rtkwave_orbit::{EphemerisStore, EpochStates, SppConfig, SppSeed, SppSolver};
 
 /// Initial standard deviation of a new single-difference ambiguity, cycles (RTKLIB `std[0]` = 30).
 const AMBIGUITY_INIT_STD_CYCLES: f64 = 30.0;
@@ -180,7 +181,9 @@ pub struct Engine {
     klobuchar: Option<KlobucharParams>,
     base_pos_m: Ecef,
     spp: SppSolver,
-    last_spp_m: Option<Ecef>,
+    last_spp: Option<SppSeed>,
+    /// This epoch's satellite states, evaluated once for the SPP and both receivers' geometry.
+    states: EpochStates,
     differencer: Differencer,
     dd: DdEpoch,
     filter: KalmanFilter,
@@ -248,7 +251,8 @@ impl Engine {
             klobuchar,
             base_pos_m,
             spp,
-            last_spp_m: None,
+            last_spp: None,
+            states: EpochStates::with_capacity(64),
             differencer,
             dd: DdEpoch::with_capacity(MAX_MEASUREMENTS),
             filter,
@@ -315,15 +319,22 @@ impl Engine {
     }
 
     fn process_inner(&mut self, base: &ObsEpoch, rover: &ObsEpoch) -> EpochOutcome {
-        // 1. Rover single point position.
-        let spp = match self.spp.solve(rover, &self.store, self.klobuchar.as_ref(), self.last_spp_m.as_ref()) {
+        // 1. Rover single point position (the satellite states of the epoch evaluated once, for steps 1 and 3).
+        self.states.fill(&self.store, rover);
+        let spp = match self.spp.solve_with_states(
+            rover,
+            &self.store,
+            &self.states,
+            self.klobuchar.as_ref(),
+            self.last_spp.as_ref(),
+        ) {
             Ok(s) => s,
             Err(_) => {
                 self.solution.fix_reason = "no single point position";
                 return EpochOutcome::NoSpp;
             }
         };
-        self.last_spp_m = Some(spp.pos_m);
+        self.last_spp = Some(SppSeed { pos_m: spp.pos_m, clock_bias_s: Some(spp.clock_bias_s) });
 
         // 2. Prediction.
         let mut state = match self.state.take() {
@@ -354,7 +365,8 @@ impl Engine {
         // 3. Double differences at the predicted position.
         let base_in = ReceiverInput::new(base, self.base_pos_m);
         let rover_in = ReceiverInput { epoch: rover, position_m: predicted, clock_bias_s: Some(spp.clock_bias_s) };
-        if self.differencer.form(&base_in, &rover_in, &self.store, &mut self.dd).is_err() || self.dd.is_empty() {
+        let source = CachedEphemerides { store: &self.store, states: &self.states };
+        if self.differencer.form(&base_in, &rover_in, &source, &mut self.dd).is_err() || self.dd.is_empty() {
             self.state = Some(state);
             self.solution.fix_reason = "no double differences";
             return EpochOutcome::NoDoubleDifferences;

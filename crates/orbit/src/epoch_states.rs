@@ -1,0 +1,249 @@
+//! The satellite states of one epoch, evaluated once and shared by every consumer of the epoch (the rover's
+//! single point position, the base's and the rover's double-difference geometry).
+//!
+//! Without it each consumer solves Kepler's equation and the harmonic corrections of IS-GPS-200 Table 20-IV
+//! for every satellite and every emission-time pass: about eight evaluations per satellite and epoch, ≈ 40 % of
+//! the whole epoch's time (docs/PERFORMANCE.md). The emission instants of one satellite seen by two receivers
+//! at the same time tag differ only by the receivers' clock offsets and ranges (≤ a few ms), so one exact
+//! evaluation at a reference instant t₀ per satellite serves all of them through the second-order expansion
+//!
+//! r(t₀+Δ) = r₀ + v₀Δ + ½a₀Δ², v(t₀+Δ) = v₀ + a₀Δ, δt(t₀+Δ) = δt₀ + δṫ₀Δ,
+//!
+//! with a₀ the acceleration of the Earth-fixed frame: point mass and J₂ (e.g. Montenbruck & Gill, *Satellite
+//! Orbits*, eq. 3.30), Coriolis −2ω×v and centrifugal −ω×(ω×r). The neglected terms (lunisolar and higher
+//! harmonics ≈ 10⁻⁵ of a₀, the jerk |ȧ| ≈ 10⁻⁴ m/s³, the broadcast fit's own departure from dynamics) stay
+//! below the f64 rounding of the exact evaluation itself (≈ 5·10⁻⁸ m, measured against it on a real record up
+//! to the limit [`MAX_EXPANSION_S`]); beyond it, or for a satellite not in the table, the exact evaluation is
+//! used.
+//! The clock's second derivative (2·a_f2 and the relativistic term's, < 10⁻¹⁶ s/s²) gives < 10⁻²¹ s.
+//!
+//! t₀ is the satellite-clock emission time t_rx − P/c of the first code of the rover epoch: the true emission
+//! times sought are within the satellite clock offset (≤ 1 ms) of it.
+
+use crate::emission::{Emission, PSEUDORANGE_MAX_M, PSEUDORANGE_MIN_M};
+use crate::{broadcast, EphemerisStore, OrbitError};
+use rtkwave_core::constants::{EARTH_ROTATION_RAD_S, GM_GPS_M3_S2, SPEED_OF_LIGHT_M_S, WGS84_A_M};
+use rtkwave_core::{Constellation, Ecef, GpsEphemeris, GpsTime, ObsEpoch, SatId, SatState};
+
+/// Largest |t − t₀| served by the expansion, s; the exact evaluation beyond.
+pub const MAX_EXPANSION_S: f64 = 0.02;
+/// Second zonal harmonic of the Earth's gravity field (EGM96 / WGS 84 J₂ = −√5·C̄₂₀).
+pub const J2: f64 = 1.082_626_683_553_15e-3;
+/// Passes of the emission-time iteration on the expanded clock (as [`crate::emission::emission_time`]).
+const EMISSION_PASSES: usize = 3;
+
+/// One satellite's state at its reference instant, with the record it came from.
+#[derive(Debug, Clone, Copy)]
+pub struct CachedSat {
+    /// Reference instant t₀ (GPST).
+    pub t_ref: GpsTime,
+    /// Exact state at t₀ (ECEF of t₀; clock with the relativistic term, without T_GD).
+    pub state: SatState,
+    /// Acceleration in the Earth-fixed frame at t₀, m/s² (module docs).
+    pub accel_m_s2: Ecef,
+    /// The ephemeris record (selected at the table's [`EpochStates::t_select`]).
+    pub ephemeris: GpsEphemeris,
+}
+
+/// Acceleration of a satellite in the Earth-fixed frame: point mass + J₂ gravity, Coriolis and centrifugal, m/s².
+pub fn ecef_acceleration_m_s2(pos_m: &Ecef, vel_m_s: &Ecef) -> Ecef {
+    let r2 = pos_m.norm_squared();
+    let r = r2.sqrt();
+    let mu_r3 = GM_GPS_M3_S2 / (r2 * r);
+    let k = 1.5 * J2 * WGS84_A_M * WGS84_A_M / r2;
+    let z2_r2 = pos_m.z * pos_m.z / r2;
+    let w = EARTH_ROTATION_RAD_S;
+    let gxy = -mu_r3 * (1.0 + k * (1.0 - 5.0 * z2_r2));
+    let gz = -mu_r3 * (1.0 + k * (3.0 - 5.0 * z2_r2));
+    Ecef::new(
+        gxy * pos_m.x + 2.0 * w * vel_m_s.y + w * w * pos_m.x,
+        gxy * pos_m.y - 2.0 * w * vel_m_s.x + w * w * pos_m.y,
+        gz * pos_m.z,
+    )
+}
+
+impl CachedSat {
+    /// The state at `t` by the expansion of the module docs; `None` beyond [`MAX_EXPANSION_S`].
+    pub fn state_at(&self, t: GpsTime) -> Option<SatState> {
+        let dt = broadcast::seconds_between(t, self.t_ref);
+        if !(dt.abs() <= MAX_EXPANSION_S) {
+            return None;
+        }
+        let s = &self.state;
+        Some(SatState {
+            sat: s.sat,
+            pos_m: s.pos_m + s.vel_m_s * dt + self.accel_m_s2 * (0.5 * dt * dt),
+            vel_m_s: s.vel_m_s + self.accel_m_s2 * dt,
+            clock_bias_s: s.clock_bias_s + s.clock_drift * dt,
+            clock_drift: s.clock_drift,
+        })
+    }
+
+    /// The clock bias alone at `t`, s; `None` beyond [`MAX_EXPANSION_S`].
+    pub fn clock_at(&self, t: GpsTime) -> Option<f64> {
+        let dt = broadcast::seconds_between(t, self.t_ref);
+        (dt.abs() <= MAX_EXPANSION_S).then(|| self.state.clock_bias_s + self.state.clock_drift * dt)
+    }
+}
+
+/// The per-epoch table (one per engine, refilled each epoch; no allocation once its capacity is reached).
+#[derive(Debug, Clone)]
+pub struct EpochStates {
+    t_select: GpsTime,
+    entries: Vec<CachedSat>,
+}
+
+impl EpochStates {
+    /// An empty table with room for `capacity` satellites.
+    pub fn with_capacity(capacity: usize) -> Self {
+        EpochStates { t_select: GpsTime::EPOCH, entries: Vec::with_capacity(capacity) }
+    }
+
+    /// Evaluates, for every GPS satellite of `epoch` with a plausible code and a usable record (selected at
+    /// the epoch's time tag), the exact state at t₀ = t_rx − P/c (module docs). Satellites without are left
+    /// out (consumers then fall back to the store and report its error).
+    pub fn fill(&mut self, store: &EphemerisStore, epoch: &ObsEpoch) {
+        self.t_select = epoch.time;
+        self.entries.clear();
+        for obs in &epoch.sats {
+            if obs.sat.constellation != Constellation::Gps {
+                continue;
+            }
+            let Some(p_m) = obs
+                .signals
+                .iter()
+                .find(|(code, v)| code.0[0] == b'C' && v.value.is_finite())
+                .map(|(_, v)| v.value)
+                .filter(|p| (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(p))
+            else {
+                continue;
+            };
+            let Ok(eph) = store.select(obs.sat, epoch.time) else { continue };
+            let t_ref = epoch.time.add_s(-p_m / SPEED_OF_LIGHT_M_S);
+            let Ok(state) = broadcast::sat_state(eph, t_ref) else { continue };
+            let accel_m_s2 = ecef_acceleration_m_s2(&state.pos_m, &state.vel_m_s);
+            self.entries.push(CachedSat { t_ref, state, accel_m_s2, ephemeris: *eph });
+        }
+    }
+
+    /// The time tag the records were selected at.
+    pub fn t_select(&self) -> GpsTime {
+        self.t_select
+    }
+
+    /// The satellites in the table, sorted.
+    pub fn entries(&self) -> &[CachedSat] {
+        &self.entries
+    }
+
+    /// The entry of `sat` (binary search: the epoch's satellites are sorted).
+    pub fn get(&self, sat: SatId) -> Option<&CachedSat> {
+        self.entries.binary_search_by(|e| e.state.sat.cmp(&sat)).ok().map(|i| &self.entries[i])
+    }
+
+    /// The state of `sat` at `t` for a record selected at `t_select`: the expansion when the table holds the
+    /// satellite for that selection time and `t` is within [`MAX_EXPANSION_S`], else `None`.
+    pub fn state_at(&self, sat: SatId, t: GpsTime, t_select: GpsTime) -> Option<SatState> {
+        if t_select != self.t_select {
+            return None;
+        }
+        self.get(sat)?.state_at(t)
+    }
+
+    /// The clock bias alone of [`Self::state_at`], s.
+    pub fn clock_at(&self, sat: SatId, t: GpsTime, t_select: GpsTime) -> Option<f64> {
+        if t_select != self.t_select {
+            return None;
+        }
+        self.get(sat)?.clock_at(t)
+    }
+
+    /// [`EphemerisStore::emission_state`] served from the table: the emission time by the same fixed-point
+    /// iteration ([`crate::emission::emission_time`]) on the expanded clock, the state by the expansion; the
+    /// store's exact evaluation when the table cannot serve (`t_rx` is not its selection time, the satellite is
+    /// missing, or the emission is beyond [`MAX_EXPANSION_S`]).
+    pub fn emission_state<'a>(
+        &'a self,
+        store: &'a EphemerisStore,
+        sat: SatId,
+        t_rx: GpsTime,
+        pseudorange_m: f64,
+    ) -> Result<Emission<'a>, OrbitError> {
+        let entry = if t_rx == self.t_select { self.get(sat) } else { None };
+        let Some(entry) = entry else { return store.emission_state(sat, t_rx, pseudorange_m) };
+        if !(pseudorange_m.is_finite() && (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(&pseudorange_m)) {
+            return Err(OrbitError::ImplausiblePseudorange { sat, time: t_rx, pseudorange_m });
+        }
+        let t_sv = t_rx.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
+        let mut t = t_sv;
+        for _ in 0..EMISSION_PASSES {
+            let Some(dt_sv) = entry.clock_at(t) else { return store.emission_state(sat, t_rx, pseudorange_m) };
+            let next = t_sv.add_s(-dt_sv);
+            if next == t {
+                break;
+            }
+            t = next;
+        }
+        match entry.state_at(t) {
+            Some(state) => Ok(Emission { state, time: t, ephemeris: &entry.ephemeris }),
+            None => store.emission_state(sat, t_rx, pseudorange_m),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::g06_0400;
+
+    /// The expansion against the exact IS-GPS-200 evaluation, on a real record, over the whole range served.
+    #[test]
+    fn expansion_matches_the_exact_evaluation() {
+        let eph = g06_0400();
+        let t0 = eph.toe.add_s(1234.5678);
+        let exact0 = broadcast::sat_state(&eph, t0).unwrap();
+        let c = CachedSat {
+            t_ref: t0,
+            state: exact0,
+            accel_m_s2: ecef_acceleration_m_s2(&exact0.pos_m, &exact0.vel_m_s),
+            ephemeris: eph,
+        };
+        let mut worst_2ms: f64 = 0.0;
+        let mut worst: f64 = 0.0;
+        for k in -40..=40 {
+            let dt = k as f64 * MAX_EXPANSION_S / 40.0;
+            let t = t0.add_s(dt);
+            let exact = broadcast::sat_state(&eph, t).unwrap();
+            let approx = c.state_at(t).unwrap();
+            let dp = (approx.pos_m - exact.pos_m).norm();
+            let dv = (approx.vel_m_s - exact.vel_m_s).norm();
+            let dc = (approx.clock_bias_s - exact.clock_bias_s).abs();
+            // GpsTime has a 1 ns resolution: both sides see the same rounded instant.
+            assert!(dv < 1e-4, "velocity error {dv} m/s at {dt} s");
+            assert!(dc < 1e-18, "clock error {dc} s at {dt} s");
+            worst = worst.max(dp);
+            if dt.abs() <= 0.002 {
+                worst_2ms = worst_2ms.max(dp);
+            }
+        }
+        eprintln!("expansion error: {worst_2ms:.3e} m within 2 ms, {worst:.3e} m within {MAX_EXPANSION_S} s");
+        // The exact evaluation itself rounds at ≈ 1e-8 m (trigonometry of 2.6e7 m radii in f64).
+        assert!(worst_2ms < 1e-7, "position error {worst_2ms} m within 2 ms");
+        assert!(worst < 1e-7, "position error {worst} m within {MAX_EXPANSION_S} s");
+        assert!(c.state_at(t0.add_s(1.5 * MAX_EXPANSION_S)).is_none());
+    }
+
+    /// Without the acceleration the error at 20 ms is ≈ ½·0.6·(0.02)² ≈ 1e-4 m: the J₂ + frame terms matter.
+    #[test]
+    fn acceleration_is_the_broadcast_orbits_second_derivative() {
+        let eph = g06_0400();
+        let t0 = eph.toe.add_s(-777.0);
+        let h = 1.0;
+        let s = |dt: f64| broadcast::sat_state(&eph, t0.add_s(dt)).unwrap();
+        let (sm, s0, sp) = (s(-h), s(0.0), s(h));
+        let numeric = (sp.pos_m - s0.pos_m * 2.0 + sm.pos_m) / (h * h);
+        let model = ecef_acceleration_m_s2(&s0.pos_m, &s0.vel_m_s);
+        // The broadcast fit departs from J₂ dynamics by lunisolar and higher terms (≈ 1e-5 of |a| ≈ 0.6 m/s²).
+        assert!((numeric - model).norm() < 2e-5 * model.norm() + 1e-6, "numeric {numeric:?} model {model:?}");
+    }
+}
