@@ -102,6 +102,101 @@ pub(crate) fn analysis(x: &[f64], lo: &[f64], hi: &[f64], mode: Mode, ca: &mut [
     }
 }
 
+/// Length of the extended signal [`extend`] builds for an analysis step with `coeff_len` outputs per band:
+/// `2·coeff_len + F − 2` samples.
+pub(crate) fn extended_len(coeff_len: usize, filter_len: usize) -> usize {
+    (2 * coeff_len + filter_len).saturating_sub(2)
+}
+
+/// The signal exactly as the analysis outputs read it, so that output k is the plain dot product
+/// `Σ_j h[j] · ext[2k + F − 1 − j]` for every k (no boundary test, no modulo in the inner loop):
+///
+/// * padded modes: `ext[m] = x̃[m + 2 − F]` (the [`Mode`] extension);
+/// * periodisation: `ext[m] = x_p[(m + 1 − F/2) mod n']`, with `x_p` the signal extended by its last sample for
+///   odd n and `n' = n + n mod 2` (the module-level formulas shifted by the first index any output reads).
+///
+/// `x` must be non-empty and `ext` [`extended_len`] long (callers check).
+pub(crate) fn extend(x: &[f64], filter_len: usize, mode: Mode, ext: &mut [f64]) {
+    let n = x.len();
+    if mode == Mode::Periodization {
+        let period = n + n % 2;
+        // x_p[i] for i in 0..period (only the odd-length tail differs from x).
+        let xp = |i: usize| x[i.min(n - 1)];
+        let mut i = (1 - (filter_len / 2) as isize).rem_euclid(period as isize) as usize;
+        let mut m = 0;
+        while m < ext.len() {
+            // one run of consecutive indices i .. min(period, i + remaining), copied as a slice where x has it
+            let run = (period - i).min(ext.len() - m);
+            let direct = run.min(n.saturating_sub(i));
+            ext[m..m + direct].copy_from_slice(&x[i..i + direct]);
+            for (o, e) in ext[m + direct..m + run].iter_mut().enumerate() {
+                *e = xp(i + direct + o);
+            }
+            m += run;
+            i = 0;
+        }
+        return;
+    }
+    let pad = filter_len.saturating_sub(2);
+    let left = pad.min(ext.len());
+    for (m, e) in ext[..left].iter_mut().enumerate() {
+        *e = mode.extended(x, m as isize - pad as isize);
+    }
+    let inner = n.min(ext.len() - left);
+    ext[left..left + inner].copy_from_slice(&x[..inner]);
+    for (m, e) in ext.iter_mut().enumerate().skip(left + inner) {
+        *e = mode.extended(x, m as isize - pad as isize);
+    }
+}
+
+/// Index range of the taps of `h` between its first and last non-zero value (empty for an all-zero filter).
+/// The spline wavelets carry many zero taps (`rbio3.5`: 4 of 12 non-zero in `dec_lo`); skipping them leaves
+/// every sum bit-identical, since adding `0·v` to a finite sum changes nothing.
+pub(crate) fn support(h: &[f64]) -> std::ops::Range<usize> {
+    match h.iter().position(|&v| v != 0.0) {
+        Some(s) => s..h.len() - h.iter().rev().position(|&v| v != 0.0).unwrap_or(0),
+        None => 0..0,
+    }
+}
+
+/// Analysis step on an extended signal from [`extend`]: `ca[k] = Σ_(j ∈ lo_taps) lo[j] · ext[2k + F − 1 − j]`
+/// and likewise `cd` with `hi` — the same terms, added in the same order (j ascending), as [`analysis`],
+/// without the zero taps.
+///
+/// The loops run tap by tap over all outputs (`ca[·] += lo[j] · ext[2· + F − 1 − j]`), on the even and odd
+/// samples of `ext` split into the two halves of `split` (at least `ext.len()` long): each tap is then one
+/// contiguous multiply-add over the outputs, which the compiler vectorises without reordering any sum.
+pub(crate) fn analysis_extended(
+    ext: &[f64],
+    split: &mut [f64],
+    (lo, lo_taps): (&[f64], std::ops::Range<usize>),
+    (hi, hi_taps): (&[f64], std::ops::Range<usize>),
+    ca: &mut [f64],
+    cd: &mut [f64],
+) {
+    let f = lo.len();
+    let n_even = ext.len().div_ceil(2);
+    let (even, odd) = split[..ext.len()].split_at_mut(n_even);
+    for (i, pair) in ext.chunks(2).enumerate() {
+        even[i] = pair[0];
+        if let Some(&v) = pair.get(1) {
+            odd[i] = v;
+        }
+    }
+    let k_len = ca.len().min(cd.len());
+    for (out, h, taps) in [(&mut ca[..k_len], lo, lo_taps), (&mut cd[..k_len], hi, hi_taps)] {
+        out.fill(0.0);
+        for j in taps {
+            let t = f - 1 - j;
+            let src = if t % 2 == 0 { &even[t / 2..] } else { &odd[t / 2..] };
+            let c = h[j];
+            for (o, &v) in out.iter_mut().zip(&src[..k_len]) {
+                *o += c * v;
+            }
+        }
+    }
+}
+
 /// One synthesis step into a caller buffer of [`idwt_len`] samples. `ca` and `cd` must have equal length
 /// (PyWavelets' `idwt` with both bands; pass zeros for a missing band).
 pub fn idwt_into(ca: &[f64], cd: &[f64], wavelet: &Wavelet, mode: Mode, out: &mut [f64]) -> Result<(), WaveletError> {

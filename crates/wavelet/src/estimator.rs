@@ -17,6 +17,7 @@
 use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
+use crate::point_synthesis::PointSynthesis;
 use crate::threshold::{highpass_gains, shrink, ShrinkSummary, ThresholdRule};
 use crate::wavelet::Wavelet;
 
@@ -84,11 +85,17 @@ pub struct SlidingEstimator {
     estimator_mode: EstimatorMode,
     extrapolation: Extrapolation,
     rule: ThresholdRule,
+    /// Ring buffer of 2τ samples, each written at `p` and `p + τ`, so that the window (oldest to newest) is
+    /// always the contiguous slice `ring[head..head + τ]`.
     ring: Vec<f64>,
+    /// Next write position in `0..τ`; when the window is full, also the position of its oldest sample.
     head: usize,
     filled: usize,
-    work: Vec<f64>,
+    /// The estimate as a linear form of the thresholded coefficients (see [`PointSynthesis`]).
+    point: PointSynthesis,
+    /// Full reconstruction of the last window, computed on demand by [`SlidingEstimator::last_reconstruction`].
     recon: Vec<f64>,
+    recon_valid: bool,
     scratch: Vec<f64>,
     gains: Vec<f64>,
     plan: Dwt,
@@ -105,16 +112,23 @@ impl SlidingEstimator {
         let gains = highpass_gains(config.wavelet.dec_lo(), config.wavelet.dec_hi(), config.levels.min(32));
         let plan = Dwt::new(config.wavelet, config.mode, config.window, config.levels)?;
         let finest = plan.detail(1).map_or(0, <[f64]>::len);
+        let newest = config.window - 1;
+        let form: &[(usize, f64)] = match (config.estimator_mode, config.extrapolation) {
+            (EstimatorMode::Causal, Extrapolation::Linear) => &[(newest, 2.0), (newest - 1, -1.0)],
+            _ => &[(newest, 1.0)],
+        };
+        let point = PointSynthesis::new(&plan, form);
         Ok(SlidingEstimator {
             window: config.window,
             estimator_mode: config.estimator_mode,
             extrapolation: config.extrapolation,
             rule: config.rule,
-            ring: vec![0.0; config.window],
+            ring: vec![0.0; 2 * config.window],
             head: 0,
             filled: 0,
-            work: vec![0.0; config.window],
+            point,
             recon: vec![0.0; config.window],
+            recon_valid: false,
             scratch: vec![0.0; finest],
             gains,
             plan,
@@ -137,12 +151,27 @@ impl SlidingEstimator {
         self.head = 0;
         self.filled = 0;
         self.last = None;
+        self.recon_valid = false;
     }
 
     /// Add the sample of epoch k and return the estimate for epoch k, once enough samples are held
     /// (τ in paper mode, τ previous ones in causal mode). A non-finite sample is treated as a gap: the
     /// estimator resets and returns `None`.
+    ///
+    /// Cost: one forward DWT of the window, the threshold rule, and only the newest sample of the inverse
+    /// (a sparse dot product with the [`PointSynthesis`] weights) instead of the whole inverse.
     pub fn push(&mut self, sample: f64) -> Option<f64> {
+        self.push_with(sample, Self::estimate_point)
+    }
+
+    /// [`SlidingEstimator::push`] computed the long way: the whole inverse DWT of the thresholded window and the
+    /// sample (or extrapolation) taken from it. The reference the fast path is tested against.
+    #[doc(hidden)]
+    pub fn push_full_inverse(&mut self, sample: f64) -> Option<f64> {
+        self.push_with(sample, Self::estimate_full)
+    }
+
+    fn push_with(&mut self, sample: f64, estimate: fn(&mut Self) -> Option<f64>) -> Option<f64> {
         if !sample.is_finite() {
             self.reset();
             return None;
@@ -153,22 +182,12 @@ impl SlidingEstimator {
                 if self.filled < self.window {
                     return None;
                 }
-                self.denoise_window();
-                Some(self.recon[self.window - 1])
+                estimate(self)
             }
             EstimatorMode::Causal => {
-                let estimate = if self.filled == self.window {
-                    self.denoise_window();
-                    let last = self.recon[self.window - 1];
-                    Some(match self.extrapolation {
-                        Extrapolation::Hold => last,
-                        Extrapolation::Linear => 2.0 * last - self.recon[self.window - 2],
-                    })
-                } else {
-                    None
-                };
+                let e = if self.filled == self.window { estimate(self) } else { None };
                 self.store(sample);
-                estimate
+                e
             }
         }
     }
@@ -178,28 +197,51 @@ impl SlidingEstimator {
         self.last
     }
 
-    /// Denoised reconstruction of the most recent window, oldest to newest (valid after an estimate).
-    pub fn last_reconstruction(&self) -> &[f64] {
+    /// Denoised reconstruction of the most recent window, oldest to newest (valid after an estimate; all zeros
+    /// before the first one). The estimate itself needs only one sample of it, so the full inverse DWT is run
+    /// here, on demand, from the thresholded coefficients of that window.
+    pub fn last_reconstruction(&mut self) -> &[f64] {
+        if !self.recon_valid && self.last.is_some() {
+            // Lengths match by construction.
+            let _ = self.plan.inverse(&mut self.recon);
+            self.recon_valid = true;
+        }
         &self.recon
     }
 
     fn store(&mut self, sample: f64) {
         self.ring[self.head] = sample;
-        self.head = (self.head + 1) % self.window;
+        self.ring[self.head + self.window] = sample;
+        self.head += 1;
+        if self.head == self.window {
+            self.head = 0;
+        }
         self.filled = (self.filled + 1).min(self.window);
     }
 
-    fn denoise_window(&mut self) {
-        // When full, `head` points at the oldest sample.
-        for (i, w) in self.work.iter_mut().enumerate() {
-            *w = self.ring[(self.head + i) % self.window];
-        }
-        // Lengths match by construction, so these cannot fail; keep the previous output if they ever did.
-        if self.plan.forward(&self.work).is_err() {
-            return;
+    /// Forward DWT of the full window and the threshold rule, leaving the thresholded coefficients in the plan.
+    fn analyse_window(&mut self) -> bool {
+        // When full, `head` points at the oldest sample. The lengths match by construction, so this cannot fail.
+        if self.plan.forward(&self.ring[self.head..self.head + self.window]).is_err() {
+            return false;
         }
         self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));
-        let _ = self.plan.inverse(&mut self.recon);
+        self.recon_valid = false;
+        true
+    }
+
+    fn estimate_point(&mut self) -> Option<f64> {
+        self.analyse_window().then(|| self.point.evaluate(&self.plan))
+    }
+
+    fn estimate_full(&mut self) -> Option<f64> {
+        if !self.analyse_window() {
+            return None;
+        }
+        let linear = self.estimator_mode == EstimatorMode::Causal && self.extrapolation == Extrapolation::Linear;
+        let r = self.last_reconstruction();
+        let (last, previous) = (r[r.len() - 1], r[r.len() - 2]);
+        Some(if linear { 2.0 * last - previous } else { last })
     }
 }
 

@@ -9,6 +9,7 @@
 //!   `periodic`, `smooth`, `periodization`.
 //! * [`dwt`]: one analysis / synthesis step (`pywt.dwt` / `pywt.idwt`), allocation-free `_into` forms.
 //! * [`multilevel`]: the Mallat pyramid — [`Dwt`] plan (no allocation per transform), [`wavedec`], [`waverec`].
+//! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
 //! * [`threshold`]: hard / soft shrinkage, MAD noise estimate, universal threshold, level-dependent rule.
 //! * [`denoise`]: one-shot denoising and the newest-sample projection weights.
 //! * [`swt`]: stationary (à trous) transform and inverse (`pywt.swt` / `pywt.iswt`).
@@ -34,6 +35,7 @@ pub mod error;
 pub mod estimator;
 pub mod mode;
 pub mod multilevel;
+pub mod point_synthesis;
 pub mod swt;
 pub mod tables;
 pub mod threshold;
@@ -45,6 +47,7 @@ pub use error::WaveletError;
 pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, SlidingEstimator, MIN_WINDOW};
 pub use mode::Mode;
 pub use multilevel::{wavedec, waverec, Dwt};
+pub use point_synthesis::PointSynthesis;
 pub use swt::{iswt, swt, swt_max_level, SwtLevel};
 pub use threshold::{
     hard_threshold, mad_sigma, median_abs, soft_threshold, threshold, universal_threshold, NoiseSigma, ShrinkSummary,

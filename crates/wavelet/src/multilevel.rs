@@ -5,7 +5,9 @@
 //! (thresholding). [`wavedec`] / [`waverec`] are the allocating PyWavelets-compatible wrappers, with PyWavelets'
 //! coefficient order `[cA_n, cD_n, …, cD_1]`.
 
-use crate::dwt::{analysis, dwt_len, idwt, idwt_len, synthesis};
+use std::ops::Range;
+
+use crate::dwt::{analysis_extended, dwt_len, extend, extended_len, idwt, idwt_len, support, synthesis};
 use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::wavelet::Wavelet;
@@ -26,6 +28,12 @@ pub struct Dwt {
     approx: Vec<f64>,
     buf_a: Vec<f64>,
     buf_b: Vec<f64>,
+    /// The extended input of one analysis step ([`crate::dwt`]'s `extend`), long enough for the first level.
+    ext: Vec<f64>,
+    /// Its even and odd samples, split for the analysis loops.
+    split: Vec<f64>,
+    /// Non-zero tap ranges of `dec_lo` and `dec_hi`.
+    taps: (Range<usize>, Range<usize>),
 }
 
 impl Dwt {
@@ -45,13 +53,16 @@ impl Dwt {
         let mut details = Vec::with_capacity(levels);
         let mut n = signal_len;
         let mut max_len = signal_len + 1;
+        let mut max_ext = 0;
         for _ in 0..levels {
             input_lens.push(n);
             let l = dwt_len(n, f, mode);
             details.push(vec![0.0; l]);
             max_len = max_len.max(l).max(idwt_len(l, f, mode));
+            max_ext = max_ext.max(extended_len(l, f));
             n = l;
         }
+        let taps = (support(wavelet.dec_lo()), support(wavelet.dec_hi()));
         Ok(Dwt {
             wavelet,
             mode,
@@ -61,6 +72,9 @@ impl Dwt {
             approx: vec![0.0; n],
             buf_a: vec![0.0; max_len],
             buf_b: vec![0.0; max_len],
+            ext: vec![0.0; max_ext],
+            split: vec![0.0; max_ext],
+            taps,
         })
     }
 
@@ -82,17 +96,26 @@ impl Dwt {
     }
 
     /// Decompose `x` (length [`Dwt::signal_len`]).
+    ///
+    /// Each level first writes its input as the analysis reads it (`dwt::extend`), then runs plain dot products
+    /// over the non-zero taps: the same sums, term by term, as [`crate::dwt()`] (checked bit for bit in the
+    /// tests), without a boundary test or a modulo per tap.
     pub fn forward(&mut self, x: &[f64]) -> Result<(), WaveletError> {
         if x.len() != self.signal_len {
             return Err(WaveletError::LengthMismatch { what: "DWT input", expected: self.signal_len, got: x.len() });
         }
-        let (lo, hi) = (self.wavelet.dec_lo(), self.wavelet.dec_hi());
+        let f = self.wavelet.filter_len();
+        let lo = (self.wavelet.dec_lo(), self.taps.0.clone());
+        let hi = (self.wavelet.dec_hi(), self.taps.1.clone());
         let l0 = self.details[0].len();
-        analysis(x, lo, hi, self.mode, &mut self.buf_a[..l0], &mut self.details[0]);
+        let ext = &mut self.ext[..extended_len(l0, f)];
+        extend(x, f, self.mode, ext);
+        analysis_extended(ext, &mut self.split, lo.clone(), hi.clone(), &mut self.buf_a[..l0], &mut self.details[0]);
         for j in 1..self.details.len() {
             let (n, l) = (self.input_lens[j], self.details[j].len());
-            analysis(&self.buf_a[..n], lo, hi, self.mode, &mut self.buf_b[..l], &mut self.details[j]);
-            std::mem::swap(&mut self.buf_a, &mut self.buf_b);
+            let ext = &mut self.ext[..extended_len(l, f)];
+            extend(&self.buf_a[..n], f, self.mode, ext);
+            analysis_extended(ext, &mut self.split, lo.clone(), hi.clone(), &mut self.buf_a[..l], &mut self.details[j]);
         }
         let l = self.approx.len();
         self.approx.copy_from_slice(&self.buf_a[..l]);
@@ -124,6 +147,11 @@ impl Dwt {
         }
         out.copy_from_slice(&self.buf_a[..self.signal_len]);
         Ok(())
+    }
+
+    /// Length of the signal entering `level` (1 = the original signal), or `None` outside `1..=levels`.
+    pub fn input_len(&self, level: usize) -> Option<usize> {
+        level.checked_sub(1).and_then(|j| self.input_lens.get(j)).copied()
     }
 
     /// Coarsest approximation `cA_n`.
@@ -239,6 +267,29 @@ mod tests {
             assert_eq!(&r[..37], &out[..]);
             for (u, v) in out.iter().zip(&x) {
                 assert!((u - v).abs() < 1e-12, "{mode}");
+            }
+        }
+    }
+
+    #[test]
+    fn plan_forward_is_bit_identical_to_chained_single_steps() {
+        // The plan's extended-signal analysis must add the same products in the same order as `dwt`, whose
+        // boundary handling follows PyWavelets' loops: equality is exact, not within a tolerance.
+        for name in crate::WAVELET_NAMES {
+            let w = Wavelet::new(name).unwrap();
+            for mode in Mode::ALL {
+                for n in (1..=24).chain([31, 64, 65]) {
+                    let x: Vec<f64> = (0..n).map(|i| ((i * 7919 + n) % 101) as f64 / 7.0 - 6.0).collect();
+                    let mut plan = Dwt::new(w.clone(), mode, n, 4).unwrap();
+                    plan.forward(&x).unwrap();
+                    let mut a = x.clone();
+                    for level in 1..=4 {
+                        let (ca, cd) = crate::dwt(&a, &w, mode).unwrap();
+                        assert_eq!(plan.detail(level).unwrap(), &cd[..], "{name} {mode} n={n} level {level}");
+                        a = ca;
+                    }
+                    assert_eq!(plan.approx(), &a[..], "{name} {mode} n={n}");
+                }
             }
         }
     }

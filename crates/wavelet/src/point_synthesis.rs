@@ -1,0 +1,137 @@
+//! One sample of the multi-level inverse DWT as a fixed linear form of the coefficients.
+//!
+//! The inverse transform is linear, so output sample t of [`Dwt::inverse`] is
+//! `x[t] = Σ_k v_k · cA_n[k] + Σ_j Σ_k w_(j,k) · cD_j[k]`, with weights that depend only on the plan (filters,
+//! boundary mode, lengths, depth) and on t: row t of the synthesis matrix. They are computed once, from the
+//! finest level to the coarsest, by the transpose of each synthesis step of [`crate::dwt`]:
+//!
+//! * periodisation, `x[(2k + j − F/2 + 1) mod 2L] += cA[k] rec_lo[j] + cD[k] rec_hi[j]`, transposed:
+//!   `v[k] = Σ_j w[(2k + j − F/2 + 1) mod 2L] · rec_lo[j]` (and `rec_hi` for the detail weights);
+//! * padded modes, `x[2m + e] = Σ_(i < F/2) rec_lo[2i + e] cA[m + F/2 − 1 − i] + rec_hi[2i + e] cD[…]`,
+//!   transposed: `v[m + F/2 − 1 − i] += rec_lo[2i + e] · w[2m + e]`;
+//!
+//! where `w` are the weights of the reconstructed approximation one level finer (zero beyond the length the
+//! analysis saw, since [`Dwt::inverse`] cuts there). Only the non-zero weights are kept: per level about
+//! F/2 detail coefficients reach one output sample (the synthesis filters' support), so evaluating an
+//! estimate is a sparse dot product of a few dozen terms instead of a full inverse of `≈ 2·n·F` products.
+
+use crate::dwt::idwt_len;
+use crate::mode::Mode;
+use crate::multilevel::Dwt;
+
+/// The non-zero weights of one linear form of a plan's inverse output, band by band.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointSynthesis {
+    /// `(index, weight)` of the coarsest approximation `cA_n`.
+    approx: Vec<(usize, f64)>,
+    /// `details[j]`: `(index, weight)` of `cD_(j+1)` (j = 0 finest).
+    details: Vec<Vec<(usize, f64)>>,
+}
+
+impl PointSynthesis {
+    /// Weights of the form `Σ (i, c) ∈ output_weights: c · out[i]`, where `out` is what [`Dwt::inverse`] returns
+    /// for the plan's current coefficients. Indices outside the signal are ignored.
+    pub fn new(plan: &Dwt, output_weights: &[(usize, f64)]) -> Self {
+        let wavelet = plan.wavelet();
+        let (lo, hi) = (wavelet.rec_lo(), wavelet.rec_hi());
+        let f = wavelet.filter_len();
+        let mode = plan.mode();
+        let mut w = vec![0.0; plan.signal_len()];
+        for &(i, c) in output_weights {
+            if let Some(v) = w.get_mut(i) {
+                *v += c;
+            }
+        }
+        let mut details = Vec::with_capacity(plan.levels());
+        for level in 1..=plan.levels() {
+            let l = plan.detail(level).map_or(0, <[f64]>::len);
+            // Synthesis output of this level, of which the first `w.len()` samples are kept.
+            w.resize(idwt_len(l, f, mode).max(w.len()), 0.0);
+            let (mut wa, mut wd) = (vec![0.0; l], vec![0.0; l]);
+            if mode == Mode::Periodization {
+                let period = 2 * l;
+                let shift = f / 2 - 1;
+                for k in 0..l {
+                    for j in 0..f {
+                        let i = (2 * k + j + period * (shift / period + 1) - shift) % period;
+                        wa[k] += w[i] * lo[j];
+                        wd[k] += w[i] * hi[j];
+                    }
+                }
+            } else {
+                let half = f / 2;
+                for m in 0..(l + 1).saturating_sub(half) {
+                    for i in 0..half {
+                        let k = m + half - 1 - i;
+                        for e in 0..2 {
+                            wa[k] += lo[2 * i + e] * w[2 * m + e];
+                            wd[k] += hi[2 * i + e] * w[2 * m + e];
+                        }
+                    }
+                }
+            }
+            details.push(sparse(&wd));
+            w = wa;
+        }
+        PointSynthesis { approx: sparse(&w), details }
+    }
+
+    /// Value of the form for the plan's current coefficients (the plan must be the one given to
+    /// [`PointSynthesis::new`], or one of identical shape).
+    pub fn evaluate(&self, plan: &Dwt) -> f64 {
+        let mut sum = dot(&self.approx, plan.approx());
+        for (level, weights) in self.details.iter().enumerate() {
+            sum += dot(weights, plan.detail(level + 1).unwrap_or(&[]));
+        }
+        sum
+    }
+
+    /// Number of coefficients the form reads (its cost in multiply-adds).
+    pub fn terms(&self) -> usize {
+        self.approx.len() + self.details.iter().map(Vec::len).sum::<usize>()
+    }
+}
+
+fn sparse(w: &[f64]) -> Vec<(usize, f64)> {
+    w.iter().enumerate().filter(|(_, &v)| v != 0.0).map(|(i, &v)| (i, v)).collect()
+}
+
+fn dot(weights: &[(usize, f64)], c: &[f64]) -> f64 {
+    weights.iter().map(|&(i, w)| w * c.get(i).copied().unwrap_or(0.0)).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wavelet::{Wavelet, WAVELET_NAMES};
+
+    /// Brute force: the weight of each coefficient is the inverse of the unit vector on that coefficient.
+    #[test]
+    fn weights_equal_inverse_of_unit_coefficients() {
+        for name in WAVELET_NAMES.iter().step_by(3).chain(&["rbio3.5", "bior3.5", "coif5"]) {
+            let w = Wavelet::new(name).unwrap();
+            for mode in Mode::ALL {
+                for (n, levels) in [(4, 1), (4, 3), (9, 2), (16, 4), (33, 3), (64, 4)] {
+                    let mut plan = Dwt::new(w.clone(), mode, n, levels).unwrap();
+                    let form = [(n - 1, 2.0), (n - 2, -1.0)];
+                    let point = PointSynthesis::new(&plan, &form);
+                    let mut out = vec![0.0; n];
+                    let mut coeffs = plan.coefficients();
+                    for b in 0..coeffs.len() {
+                        for i in 0..coeffs[b].len() {
+                            for c in coeffs.iter_mut() {
+                                c.fill(0.0);
+                            }
+                            coeffs[b][i] = 1.0;
+                            plan.set_coefficients(&coeffs).unwrap();
+                            plan.inverse(&mut out).unwrap();
+                            let expected = 2.0 * out[n - 1] - out[n - 2];
+                            let got = point.evaluate(&plan);
+                            assert!((got - expected).abs() < 1e-13, "{name} {mode} n={n} L={levels} band {b}[{i}]");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
