@@ -74,6 +74,20 @@ pub enum RinexIoError {
         /// What the parser reported.
         detail: String,
     },
+    /// A field of an observation record is malformed (native decoder, [`crate::ObsDecoder::Native`]):
+    /// a value that is not an `F14.3` number, an `LLI` / signal-strength character that is not a
+    /// digit, a satellite number that does not read, an unreadable receiver clock offset.
+    #[error("{path}: line {line}, column {column}: bad observation record: {detail}")]
+    Record {
+        /// The file.
+        path: PathBuf,
+        /// One-based line number (in the decompressed text for CRINEX).
+        line: usize,
+        /// One-based column where the field starts.
+        column: usize,
+        /// What was wrong.
+        detail: String,
+    },
     /// The CRINEX (Hatanaka) decompression failed.
     #[error("{path}: CRINEX decompression failed near compressed line {line}: {detail}")]
     Crinex {

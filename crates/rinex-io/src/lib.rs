@@ -32,6 +32,7 @@
 
 pub mod codes;
 mod convert;
+mod crate_decoder;
 mod crinex;
 pub mod error;
 mod fields;
@@ -39,6 +40,7 @@ mod guard;
 pub mod header;
 pub mod nav;
 pub mod obs;
+pub mod records;
 mod scan;
 pub mod source;
 pub mod timescale;
@@ -47,6 +49,8 @@ pub use codes::map_obs_type;
 pub use error::RinexIoError;
 pub use header::{ObsHeader, ObsTypes, RinexVersion};
 pub use nav::{read_nav, read_nav_bytes, read_nav_text, NavFile, NavWarning};
-pub use obs::{read_obs, read_obs_bytes, read_obs_text, read_obs_with, ObsEvent, ObsFile, ObsReadOptions, ObsWarning};
+pub use obs::{
+    read_obs, read_obs_bytes, read_obs_text, read_obs_with, ObsDecoder, ObsEvent, ObsFile, ObsReadOptions, ObsWarning,
+};
 pub use source::FileId;
 pub use timescale::TimeSystem;

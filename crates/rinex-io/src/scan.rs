@@ -37,6 +37,23 @@ impl RawEpoch {
     pub fn complete(&self) -> bool {
         self.found_lines == self.expected_lines && !self.cut_last_line
     }
+    /// What is missing when the epoch is not complete (for [`crate::RinexIoError::Truncated`]).
+    pub fn truncation_detail(&self) -> String {
+        truncation_detail(self.time, self.declared, self.expected_lines, self.found_lines)
+    }
+}
+
+/// What is missing from an incomplete last epoch: record lines (`found < expected`), or the end of
+/// line of its last line.
+pub(crate) fn truncation_detail(time: Option<GpsTime>, declared: usize, expected: usize, found: usize) -> String {
+    let when = time.map(|t| t.to_string()).unwrap_or_else(|| "(no time tag)".into());
+    if found < expected {
+        format!(
+            "last epoch {when} declares {declared} satellite(s) / record(s) ({expected} line(s)) but only {found} line(s) follow"
+        )
+    } else {
+        format!("last epoch {when}: the file ends without an end of line, its last record line may be cut")
+    }
 }
 
 /// Result of the walk.
@@ -47,7 +64,8 @@ pub(crate) struct Scan {
     pub stray_lines: Vec<(usize, String)>,
 }
 
-fn epoch_time(major: u8, line: &str, ts: TimeSystem) -> Option<GpsTime> {
+/// The time tag of an epoch line (RINEX 2: 2-digit year, 80–99 → 19xx, 00–79 → 20xx), in `ts`.
+pub(crate) fn epoch_time(major: u8, line: &str, ts: TimeSystem) -> Option<GpsTime> {
     let (y, mo, d, h, mi, s) = if major >= 3 {
         (
             field(line, 2, 4),
@@ -84,7 +102,7 @@ fn epoch_time(major: u8, line: &str, ts: TimeSystem) -> Option<GpsTime> {
 }
 
 /// Whether `line` looks like a RINEX-3 satellite record start (`G05`, `E 5`).
-fn is_sat_line(line: &str) -> bool {
+pub(crate) fn is_sat_line(line: &str) -> bool {
     let b = line.as_bytes();
     b.len() >= 3
         && matches!(b[0], b'G' | b'R' | b'E' | b'C' | b'J' | b'S' | b'I')
@@ -93,7 +111,7 @@ fn is_sat_line(line: &str) -> bool {
 }
 
 /// Parses the flag and count of a candidate epoch line; `None` when it is not one.
-fn epoch_line(major: u8, line: &str) -> Option<(u8, usize)> {
+pub(crate) fn epoch_line(major: u8, line: &str) -> Option<(u8, usize)> {
     let (flag, n) = if major >= 3 {
         if !line.starts_with('>') {
             return None;

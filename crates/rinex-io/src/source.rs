@@ -32,7 +32,17 @@ pub(crate) fn decode_bytes(path: &Path, raw: Vec<u8>) -> Result<Vec<u8>, RinexIo
         return Err(RinexIoError::Empty { path: path.to_path_buf() });
     }
     let bytes = if raw.len() >= 2 && raw[0] == 0x1f && raw[1] == 0x8b {
-        let mut out = Vec::with_capacity(raw.len() * 4);
+        // ISIZE (RFC 1952 §2.3.1): the last member's uncompressed size mod 2^32, little-endian in the
+        // last 4 bytes. A hint only (multi-member or corrupt streams): bounded by DEFLATE's maximum
+        // ratio (1032:1) so that a corrupt trailer cannot ask for a huge allocation.
+        let isize_hint = raw
+            .get(raw.len().saturating_sub(4)..)
+            .and_then(|t| <[u8; 4]>::try_from(t).ok())
+            .map(|t| u32::from_le_bytes(t) as usize)
+            .unwrap_or(0);
+        let capacity = if isize_hint > 0 { isize_hint.min(raw.len().saturating_mul(1032)) } else { raw.len() * 4 };
+        // One spare byte: `read_to_end` probes for more data past a full buffer.
+        let mut out = Vec::with_capacity(capacity + 1);
         flate2::read::MultiGzDecoder::new(raw.as_slice())
             .read_to_end(&mut out)
             .map_err(|e| RinexIoError::Gzip { path: path.to_path_buf(), detail: e.to_string() })?;

@@ -86,7 +86,7 @@ proptest! {
         let base = bases().swap_remove(which);
         let bytes = apply(base, &muts);
         let path = Path::new("mutated.obs");
-        match read_obs_bytes(path, bytes.clone(), ObsReadOptions { allow_truncated: lenient }) {
+        match read_obs_bytes(path, bytes.clone(), ObsReadOptions { allow_truncated: lenient, ..ObsReadOptions::default() }) {
             Ok(f) => {
                 prop_assert!(!f.epochs.is_empty());
                 prop_assert!(f.epochs.windows(2).all(|w| w[0].time <= w[1].time));

@@ -17,7 +17,7 @@ fn tmp(name: &str, bytes: &[u8]) -> PathBuf {
     p
 }
 
-const LENIENT: ObsReadOptions = ObsReadOptions { allow_truncated: true };
+const LENIENT: ObsReadOptions = ObsReadOptions::LENIENT;
 
 #[test]
 fn missing_file() {
