@@ -11,12 +11,14 @@
 //! 4. ambiguity bookkeeping: one single-difference ambiguity per satellite and frequency, added on a new
 //!    channel, re-initialised on a slip from (Φ_SD − P_SD/λ), removed when the satellite is lost;
 //! 5. float update (EKF, Joseph form), a-posteriori DD residuals per pair and the LOM statistic;
-//! 6. WAV only: the estimated multipath per pair is subtracted from the DD observables and the update of step 5
-//!    is re-run from the snapshot taken before it (the paper's §3 step 4). The series are fed either with the
-//!    residuals of the uncorrected observables against the fixed solution after step 7, the estimate correcting
-//!    the next epoch (`multipath.residuals = "fixed"`, default), or with this epoch's float residuals correcting
-//!    this epoch (`"float"`, the paper's literal step, which trades the multipath estimate off against the float
-//!    ambiguities);
+//! 6. WAV only: the estimated multipath per pair is subtracted from the DD observables. The series are fed
+//!    either with the residuals of the uncorrected observables against the fixed solution after step 7, the
+//!    estimate correcting the next epoch (`multipath.residuals = "fixed"`, default; `"cmc"` takes the code's
+//!    from the code-minus-carrier series), or with this epoch's float residuals correcting this epoch
+//!    (`"float"`, the paper's literal step, which trades the multipath estimate off against the float
+//!    ambiguities). With `"float"` the update of step 5 is re-run from the snapshot taken before it with the
+//!    corrected observables (the paper's §3 step 4); with `"fixed"`/`"cmc"` the corrections are known before
+//!    step 5, whose single update uses them (the same state a re-run would give, one update less);
 //! 7. LAMBDA on the DD ambiguities of satellites locked long enough and above the fix mask, ratio test and
 //!    bootstrapped success rate, then the validation of [`crate::fix_validation`] (carrier-phase redundancy,
 //!    fixed-solution residuals with exclusion of the worst pair, confirmation); the fixed solution by the
@@ -92,7 +94,9 @@ pub struct PairResidual {
     pub pair: PairId,
     /// Code or phase.
     pub kind: DdKind,
-    /// A-posteriori float residual of the first update (Standard), m.
+    /// A-posteriori float residual of the uncorrected observable, m: of the first update (Standard, WAV
+    /// `"float"`), or against the single corrected update (WAV `"fixed"`/`"cmc"`: `corrected_residual_m +
+    /// multipath_m`).
     pub residual_m: f64,
     /// Multipath estimate subtracted from the observable (0 without WAV), m.
     pub multipath_m: f64,
@@ -391,43 +395,56 @@ impl Engine {
         self.corrections_m.resize(self.dd.obs.len(), 0.0);
         let snapshot = self.snapshot.get_or_insert_with(|| state.clone());
         snapshot.clone_from(&state);
-        if self.float_update(&mut state).is_err() {
-            self.state = Some(state);
-            return EpochOutcome::FilterFailure;
-        }
-        self.record_residuals(false);
-
-        // 6. WAV: multipath estimate per pair, corrected observables, re-run from the snapshot.
         // "cmc": code from the code-minus-carrier series, phase as "fixed".
         let cmc_code = self.cfg.multipath.residuals == "cmc";
         let fixed_residuals = matches!(self.cfg.multipath.residuals.as_str(), "fixed" | "cmc");
-        if let Some(mp) = self.multipath.as_mut() {
+        if let (Some(mp), true) = (self.multipath.as_mut(), fixed_residuals) {
+            // 6 (before 5). WAV with the estimates of the previous (fixed) epoch, or the code-minus-carrier
+            // series: the corrections are known before the update, so one corrected update is the whole step.
+            mp.begin_epoch(&self.dd);
+            for (i, o) in self.dd.obs.iter().enumerate() {
+                let key = SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind };
+                self.corrections_m[i] = if cmc_code && o.kind == DdKind::Code {
+                    match self.dd.find(o.pair, DdKind::Phase) {
+                        Some(ph) => mp.push_cmc(key, o.pair.reference, o.observed_m - ph.observed_m, ph.slip),
+                        None => 0.0,
+                    }
+                } else {
+                    mp.held_correction(key)
+                };
+            }
+            if self.float_update(&mut state).is_err() {
+                self.state = Some(state);
+                return EpochOutcome::FilterFailure;
+            }
+            self.record_residuals(false);
+            for (k, &i) in self.used_rows.iter().enumerate() {
+                let r = &mut self.solution.residuals[k];
+                r.multipath_m = self.corrections_m[i];
+                r.residual_m = r.corrected_residual_m + r.multipath_m;
+            }
+        } else {
+            if self.float_update(&mut state).is_err() {
+                self.state = Some(state);
+                return EpochOutcome::FilterFailure;
+            }
+            self.record_residuals(false);
+        }
+
+        // 6. WAV, the paper's literal step: this epoch's float residuals estimate the multipath, the corrected
+        // observables are re-run from the snapshot.
+        if let (Some(mp), false) = (self.multipath.as_mut(), fixed_residuals) {
             mp.begin_epoch(&self.dd);
             let mut any = false;
             for (i, r) in self.solution.residuals.iter_mut().enumerate() {
                 let key = SeriesKey { sat: r.pair.sat, freq: r.pair.freq, kind: r.kind };
                 let obs_index = self.used_rows[i];
-                let m = if cmc_code && r.kind == DdKind::Code {
-                    // Code multipath from the code-minus-carrier series (no filter state in it).
-                    let o = &self.dd.obs[obs_index];
-                    match self.dd.find(o.pair, DdKind::Phase) {
-                        Some(ph) => mp.push_cmc(key, r.pair.reference, o.observed_m - ph.observed_m, ph.slip),
-                        None => 0.0,
-                    }
-                } else if fixed_residuals {
-                    // The estimate made at the previous (fixed) epoch, held one step.
-                    mp.held_correction(key)
-                } else {
-                    // The paper's literal step: this epoch's float residual corrects this epoch.
-                    mp.push(key, r.pair.reference, r.residual_m, self.dd.obs[obs_index].slip)
-                };
+                let m = mp.push(key, r.pair.reference, r.residual_m, self.dd.obs[obs_index].slip);
                 any |= m != 0.0;
                 r.multipath_m = m;
                 self.corrections_m[obs_index] = m;
             }
-            if !fixed_residuals {
-                mp.end_epoch();
-            }
+            mp.end_epoch();
             if any {
                 if let Some(snap) = self.snapshot.as_ref() {
                     state.clone_from(snap);

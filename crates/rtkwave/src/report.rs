@@ -37,7 +37,7 @@ pub struct ResidualRecord {
     pub pair: PairId,
     /// Code or phase.
     pub kind: DdKind,
-    /// A-posteriori residual of the first (uncorrected) update, m.
+    /// A-posteriori residual of the uncorrected observable, m (see `engine::PairResidual::residual_m`).
     pub residual_m: f64,
     /// Multipath estimate subtracted from the observable (0 under Standard), m.
     pub multipath_m: f64,
