@@ -188,7 +188,7 @@ pub(crate) fn analysis_extended(
         out.fill(0.0);
         for j in taps {
             let t = f - 1 - j;
-            let src = if t % 2 == 0 { &even[t / 2..] } else { &odd[t / 2..] };
+            let src = if t.is_multiple_of(2) { &even[t / 2..] } else { &odd[t / 2..] };
             let c = h[j];
             for (o, &v) in out.iter_mut().zip(&src[..k_len]) {
                 *o += c * v;

@@ -18,6 +18,7 @@ use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
 use crate::point_synthesis::PointSynthesis;
+use crate::sliding_dwt::SlidingDwt;
 use crate::threshold::{highpass_gains, shrink, ShrinkSummary, ThresholdRule};
 use crate::wavelet::Wavelet;
 
@@ -91,6 +92,8 @@ pub struct SlidingEstimator {
     /// Next write position in `0..τ`; when the window is full, also the position of its oldest sample.
     head: usize,
     filled: usize,
+    /// Forward transform reusing the window-independent coefficients (see [`SlidingDwt`]).
+    sliding: SlidingDwt,
     /// The estimate as a linear form of the thresholded coefficients (see [`PointSynthesis`]).
     point: PointSynthesis,
     /// Full reconstruction of the last window, computed on demand by [`SlidingEstimator::last_reconstruction`].
@@ -118,6 +121,7 @@ impl SlidingEstimator {
             _ => &[(newest, 1.0)],
         };
         let point = PointSynthesis::new(&plan, form);
+        let sliding = SlidingDwt::new(&plan);
         Ok(SlidingEstimator {
             window: config.window,
             estimator_mode: config.estimator_mode,
@@ -126,6 +130,7 @@ impl SlidingEstimator {
             ring: vec![0.0; 2 * config.window],
             head: 0,
             filled: 0,
+            sliding,
             point,
             recon: vec![0.0; config.window],
             recon_valid: false,
@@ -164,8 +169,9 @@ impl SlidingEstimator {
         self.push_with(sample, Self::estimate_point)
     }
 
-    /// [`SlidingEstimator::push`] computed the long way: the whole inverse DWT of the thresholded window and the
-    /// sample (or extrapolation) taken from it. The reference the fast path is tested against.
+    /// [`SlidingEstimator::push`] computed the long way: [`Dwt::forward`] of the whole window, the threshold rule,
+    /// the whole inverse DWT and the sample (or extrapolation) taken from it. The reference the fast path is
+    /// tested against (`tests/fast_estimate.rs`).
     #[doc(hidden)]
     pub fn push_full_inverse(&mut self, sample: f64) -> Option<f64> {
         self.push_with(sample, Self::estimate_full)
@@ -212,6 +218,7 @@ impl SlidingEstimator {
     fn store(&mut self, sample: f64) {
         self.ring[self.head] = sample;
         self.ring[self.head + self.window] = sample;
+        self.sliding.push(sample);
         self.head += 1;
         if self.head == self.window {
             self.head = 0;
@@ -219,10 +226,14 @@ impl SlidingEstimator {
         self.filled = (self.filled + 1).min(self.window);
     }
 
-    /// Forward DWT of the full window and the threshold rule, leaving the thresholded coefficients in the plan.
-    fn analyse_window(&mut self) -> bool {
+    /// Forward DWT of the full window (from the streams, or by the plan on the whole window) and the threshold
+    /// rule, leaving the thresholded coefficients in the plan.
+    fn analyse_window(&mut self, from_streams: bool) -> bool {
         // When full, `head` points at the oldest sample. The lengths match by construction, so this cannot fail.
-        if self.plan.forward(&self.ring[self.head..self.head + self.window]).is_err() {
+        let window = &self.ring[self.head..self.head + self.window];
+        if from_streams {
+            self.sliding.forward(window, &mut self.plan);
+        } else if self.plan.forward(window).is_err() {
             return false;
         }
         self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));
@@ -231,11 +242,11 @@ impl SlidingEstimator {
     }
 
     fn estimate_point(&mut self) -> Option<f64> {
-        self.analyse_window().then(|| self.point.evaluate(&self.plan))
+        self.analyse_window(true).then(|| self.point.evaluate(&self.plan))
     }
 
     fn estimate_full(&mut self) -> Option<f64> {
-        if !self.analyse_window() {
+        if !self.analyse_window(false) {
             return None;
         }
         let linear = self.estimator_mode == EstimatorMode::Causal && self.extrapolation == Extrapolation::Linear;

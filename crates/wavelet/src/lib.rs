@@ -10,6 +10,8 @@
 //! * [`dwt`]: one analysis / synthesis step (`pywt.dwt` / `pywt.idwt`), allocation-free `_into` forms.
 //! * [`multilevel`]: the Mallat pyramid — [`Dwt`] plan (no allocation per transform), [`wavedec`], [`waverec`].
 //! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
+//! * [`sliding_dwt`]: the multi-level DWT of a sliding window, reading the edge-independent coefficients
+//!   from undecimated streams and computing only those near the window's edges.
 //! * [`threshold`]: hard / soft shrinkage, MAD noise estimate, universal threshold, level-dependent rule.
 //! * [`denoise`]: one-shot denoising and the newest-sample projection weights.
 //! * [`swt`]: stationary (à trous) transform and inverse (`pywt.swt` / `pywt.iswt`).
@@ -36,6 +38,7 @@ pub mod estimator;
 pub mod mode;
 pub mod multilevel;
 pub mod point_synthesis;
+pub mod sliding_dwt;
 pub mod swt;
 pub mod tables;
 pub mod threshold;
@@ -48,6 +51,7 @@ pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, SlidingEstima
 pub use mode::Mode;
 pub use multilevel::{wavedec, waverec, Dwt};
 pub use point_synthesis::PointSynthesis;
+pub use sliding_dwt::SlidingDwt;
 pub use swt::{iswt, swt, swt_max_level, SwtLevel};
 pub use threshold::{
     hard_threshold, mad_sigma, median_abs, soft_threshold, threshold, universal_threshold, NoiseSigma, ShrinkSummary,

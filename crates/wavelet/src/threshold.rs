@@ -118,23 +118,63 @@ pub fn threshold(d: &mut [f64], lambda: f64, kind: ThresholdKind) {
 
 /// Median of `|d|`, computed in `scratch` (at least `d.len()` long); NumPy's convention for even counts
 /// (mean of the two middle values). Returns 0 for an empty slice. Never allocates.
+///
+/// Selection, not sorting: Hoare's FIND (Wirth, *Algorithms + Data Structures = Programs*, 1976, §2.3.4) on
+/// plain `<` comparisons, O(n) on average; with a NaN present (no total order under `<`) the standard library's
+/// `select_nth_unstable_by(total_cmp)` is used instead. Both return the same order statistics.
 pub fn median_abs(d: &[f64], scratch: &mut [f64]) -> f64 {
     let n = d.len();
     if n == 0 || scratch.len() < n {
         return 0.0;
     }
     let s = &mut scratch[..n];
+    let mut nan = false;
     for (o, v) in s.iter_mut().zip(d) {
         *o = v.abs();
+        nan |= o.is_nan();
     }
     let mid = n / 2;
-    let (_, upper, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
-    let upper = *upper;
+    let upper = if nan { *s.select_nth_unstable_by(mid, f64::total_cmp).1 } else { select_in_place(s, mid) };
     if n % 2 == 1 {
         return upper;
     }
     let lower = s[..mid].iter().copied().fold(f64::NEG_INFINITY, f64::max);
     0.5 * (lower + upper)
+}
+
+/// The `k`-th smallest of `a` (NaN-free, `k < a.len()`), leaving `a[..k] ≤ a[k] ≤ a[k+1..]` (Hoare's FIND).
+fn select_in_place(a: &mut [f64], k: usize) -> f64 {
+    let (mut lo, mut hi) = (0usize, a.len() - 1);
+    while lo < hi {
+        let pivot = a[k];
+        let (mut i, mut j) = (lo, hi);
+        loop {
+            while a[i] < pivot {
+                i += 1;
+            }
+            while pivot < a[j] {
+                j -= 1;
+            }
+            if i <= j {
+                a.swap(i, j);
+                i += 1;
+                if j == 0 {
+                    break;
+                }
+                j -= 1;
+            }
+            if i > j {
+                break;
+            }
+        }
+        if j < k {
+            lo = i;
+        }
+        if k < i {
+            hi = j;
+        }
+    }
+    a[k]
 }
 
 /// `σ̂ = median(|d|)/0.6745` (allocates a scratch copy; see [`median_abs`] for the allocation-free form).
@@ -194,9 +234,12 @@ pub fn shrink(plan: &mut Dwt, rule: &ThresholdRule, gains: &[f64], scratch: &mut
             NoiseSigma::Known(s) => s * gains.get(level - 1).copied().unwrap_or(1.0),
         }
     };
+    // λ = σ·√(2 ln n) with one n for every level: the factor once (bit-identical to `universal_threshold`).
+    let factor = universal_threshold(1.0, n);
+    let universal = |sigma: f64| if n <= 1 { 0.0 } else { sigma * factor };
     let finest = plan.detail(1).unwrap_or(&[]);
     let sigma_finest = sigma_at(finest, 1, scratch);
-    let lambda_finest = universal_threshold(sigma_finest, n);
+    let lambda_finest = universal(sigma_finest);
     let last = match rule.scope {
         ThresholdScope::Finest => 1,
         _ => levels,
@@ -207,7 +250,7 @@ pub fn shrink(plan: &mut Dwt, rule: &ThresholdRule, gains: &[f64], scratch: &mut
         let lambda = match rule.scope {
             ThresholdScope::LevelDependent if level > 1 => {
                 let d = plan.detail(level).unwrap_or(&[]);
-                universal_threshold(sigma_at(d, level, scratch), n)
+                universal(sigma_at(d, level, scratch))
             }
             _ => lambda_finest,
         };
@@ -225,6 +268,37 @@ pub fn shrink(plan: &mut Dwt, rule: &ThresholdRule, gains: &[f64], scratch: &mut
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn selection_median_equals_sorted_median() {
+        // Brute force: sort and take the middle value(s), for many lengths, with ties and signed zeros.
+        let mut scratch = [0.0; 80];
+        let mut state = 0x1234_5678_9abc_def0u64;
+        for n in 1..80 {
+            for round in 0..20 {
+                let d: Vec<f64> = (0..n)
+                    .map(|_| {
+                        state ^= state << 13;
+                        state ^= state >> 7;
+                        state ^= state << 17;
+                        let v = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                        // every third round: few distinct values, so ties and ±0 are frequent
+                        if round % 3 == 0 {
+                            (v * 6.0).round() / 2.0
+                        } else {
+                            v
+                        }
+                    })
+                    .collect();
+                let mut sorted: Vec<f64> = d.iter().map(|v| v.abs()).collect();
+                sorted.sort_by(f64::total_cmp);
+                let expected = if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) };
+                assert_eq!(median_abs(&d, &mut scratch), expected, "n={n} {d:?}");
+            }
+        }
+        // with a NaN the total order puts it last
+        assert_eq!(median_abs(&[f64::NAN, 1.0, -3.0], &mut scratch), 3.0);
+    }
 
     #[test]
     fn hard_and_soft_by_hand() {
