@@ -117,36 +117,78 @@ pub(crate) fn extended_len(coeff_len: usize, filter_len: usize) -> usize {
 ///
 /// `x` must be non-empty and `ext` [`extended_len`] long (callers check).
 pub(crate) fn extend(x: &[f64], filter_len: usize, mode: Mode, ext: &mut [f64]) {
+    let len = ext.len();
+    extend_range(x, filter_len, mode, ext, 0..len);
+}
+
+/// [`extend`] restricted to `ext[range]` (the other entries are left as they are), copying runs of `x` as
+/// slices: the sliding estimator only needs the extension under the outputs near the window's edges.
+pub(crate) fn extend_range(x: &[f64], filter_len: usize, mode: Mode, ext: &mut [f64], range: std::ops::Range<usize>) {
     let n = x.len();
+    let end = range.end.min(ext.len());
+    let mut m = range.start;
+    if m >= end || n == 0 {
+        return;
+    }
     if mode == Mode::Periodization {
         let period = n + n % 2;
-        // x_p[i] for i in 0..period (only the odd-length tail differs from x).
-        let xp = |i: usize| x[i.min(n - 1)];
-        let mut i = (1 - (filter_len / 2) as isize).rem_euclid(period as isize) as usize;
-        let mut m = 0;
-        while m < ext.len() {
-            // one run of consecutive indices i .. min(period, i + remaining), copied as a slice where x has it
-            let run = (period - i).min(ext.len() - m);
+        let mut i = (m as isize + 1 - (filter_len / 2) as isize).rem_euclid(period as isize) as usize;
+        if period < 8 {
+            // short runs: element by element is cheaper than a copy call per run
+            for e in &mut ext[m..end] {
+                *e = x[i.min(n - 1)];
+                i += 1;
+                if i == period {
+                    i = 0;
+                }
+            }
+            return;
+        }
+        while m < end {
+            // one run of consecutive indices of x_p: slice copy where x has them, its last sample for i = n
+            let run = (period - i).min(end - m);
             let direct = run.min(n.saturating_sub(i));
             ext[m..m + direct].copy_from_slice(&x[i..i + direct]);
-            for (o, e) in ext[m + direct..m + run].iter_mut().enumerate() {
-                *e = xp(i + direct + o);
-            }
+            ext[m + direct..m + run].fill(x[n - 1]);
             m += run;
             i = 0;
         }
         return;
     }
+    // ext[m] = x̃[m − pad]: extension left of x, x itself, extension right of it
     let pad = filter_len.saturating_sub(2);
-    let left = pad.min(ext.len());
-    for (m, e) in ext[..left].iter_mut().enumerate() {
-        *e = mode.extended(x, m as isize - pad as isize);
+    let inner = pad..pad + n;
+    while m < end.min(inner.start) {
+        ext[m] = mode.extended(x, m as isize - pad as isize);
+        m += 1;
     }
-    let inner = n.min(ext.len() - left);
-    ext[left..left + inner].copy_from_slice(&x[..inner]);
-    for (m, e) in ext.iter_mut().enumerate().skip(left + inner) {
-        *e = mode.extended(x, m as isize - pad as isize);
+    let copy_end = end.min(inner.end);
+    if m < copy_end {
+        ext[m..copy_end].copy_from_slice(&x[m - pad..copy_end - pad]);
+        m = copy_end;
     }
+    while m < end {
+        ext[m] = mode.extended(x, m as isize - pad as isize);
+        m += 1;
+    }
+}
+
+/// `Σ_i h[i] · w[len − 1 − i]`, i ascending (so bit-identical to the plain loop), four terms per iteration.
+#[inline]
+pub(crate) fn dot_reversed(h: &[f64], w: &[f64]) -> f64 {
+    let mut acc = 0.0;
+    let (hc, wc) = (h.chunks_exact(4), w.rchunks_exact(4));
+    let (hr, wr) = (hc.remainder(), wc.remainder());
+    for (c, v) in hc.zip(wc) {
+        acc += c[0] * v[3];
+        acc += c[1] * v[2];
+        acc += c[2] * v[1];
+        acc += c[3] * v[0];
+    }
+    for (c, v) in hr.iter().zip(wr.iter().rev()) {
+        acc += c * v;
+    }
+    acc
 }
 
 /// Index range of the taps of `h` between its first and last non-zero value (empty for an all-zero filter).

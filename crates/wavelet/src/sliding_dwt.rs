@@ -23,7 +23,7 @@
 
 use std::ops::Range;
 
-use crate::dwt::{dwt_len, extended_len, support};
+use crate::dwt::{dot_reversed, dwt_len, extend_range, extended_len, support};
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
 
@@ -208,8 +208,10 @@ impl SlidingDwt {
             for band in level.bands.iter_mut() {
                 let u = t.wrapping_add(band.lead);
                 let mut acc = 0.0;
-                for j in band.taps.clone() {
-                    acc += band.h[j] * input[u.wrapping_sub(dil * j) & in_mask];
+                let mut i = u.wrapping_sub(dil * band.taps.start);
+                for &c in &band.h[band.taps.clone()] {
+                    acc += c * input[i & in_mask];
+                    i = i.wrapping_sub(dil);
                 }
                 band.stream[u & band.mask] = acc;
             }
@@ -251,14 +253,7 @@ impl SlidingDwt {
             let Some(detail) = plan.detail_mut(li + 1) else { return };
             for (band, inner, out) in [(&bands[0], int_a, &mut approx[..]), (&bands[1], int_d, detail)] {
                 let (h, w_range) = (&band.h[band.taps.clone()], f - band.taps.end..f - band.taps.start);
-                let from_window = |k: usize| -> f64 {
-                    let w = &ext[2 * k..2 * k + f];
-                    let mut acc = 0.0;
-                    for (&c, &v) in h.iter().zip(w[w_range.clone()].iter().rev()) {
-                        acc += c * v;
-                    }
-                    acc
-                };
+                let from_window = |k: usize| dot_reversed(h, &ext[2 * k..2 * k + f][w_range.clone()]);
                 let (lo_end, hi_start) = if inner.is_empty() { (k_len, k_len) } else { (inner.start, inner.end) };
                 for (k, o) in out[..lo_end].iter_mut().enumerate() {
                     *o = from_window(k);
@@ -276,30 +271,6 @@ impl SlidingDwt {
         }
         if let Some(last) = self.levels.last() {
             plan.approx_mut().copy_from_slice(&last.approx);
-        }
-    }
-}
-
-/// `ext[m]` for `m ∈ range` only, as [`extend`] would write them (element by element, one wrap test each).
-fn extend_range(x: &[f64], f: usize, mode: Mode, ext: &mut [f64], range: Range<usize>) {
-    let n = x.len();
-    if range.is_empty() {
-        return;
-    }
-    if mode == Mode::Periodization {
-        let period = n + n % 2;
-        let mut i = (range.start as isize + 1 - (f / 2) as isize).rem_euclid(period as isize) as usize;
-        for e in &mut ext[range] {
-            *e = x[i.min(n - 1)];
-            i += 1;
-            if i == period {
-                i = 0;
-            }
-        }
-    } else {
-        let pad = f as isize - 2;
-        for (m, e) in ext[range.clone()].iter_mut().enumerate() {
-            *e = mode.extended(x, (range.start + m) as isize - pad);
         }
     }
 }
