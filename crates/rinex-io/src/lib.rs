@@ -35,6 +35,7 @@ mod convert;
 mod crate_decoder;
 mod crinex;
 pub mod error;
+mod fastnum;
 mod fields;
 mod guard;
 pub mod header;

@@ -41,66 +41,20 @@
 //! (signals, reserved at its system's count of observables), nothing per field; the epoch vector is
 //! reserved from the size of the first epoch.
 
+use crate::fastnum::{parse_fixed, parse_int};
 use crate::fields::field;
 use crate::header::{ObsHeader, ObsTypes};
 use crate::obs::{Decoded, ObsEvent, ObsWarning};
-use crate::scan::{epoch_line, epoch_time, is_sat_line, truncation_detail};
-use crate::timescale::TimeSystem;
+use crate::scan::{is_sat_line, truncation_detail};
+use crate::timescale::{calendar_to_gps, TimeSystem};
 use crate::RinexIoError;
 use rtkwave_core::{Constellation, EpochFlag, GpsTime, ObsCode, ObsEpoch, ObsValue, SatId, SatObs};
 use std::path::Path;
-
-/// Exact powers of ten (all representable in f64 up to 1e22).
-const POW10: [f64; 16] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15];
 
 /// Width of one observation: `F14.3,I1,I1`.
 const OBS_WIDTH: usize = 16;
 /// Width of the value part.
 const VALUE_WIDTH: usize = 14;
-
-/// Parses a FORTRAN `F` field (`F14.3`, `F12.9`, `F15.12`); `Ok(None)` when blank, `Err` when it is
-/// not a finite number.
-pub(crate) fn parse_fixed(b: &[u8]) -> Result<Option<f64>, ()> {
-    let mut i = 0;
-    let mut end = b.len();
-    while i < end && b[i] == b' ' {
-        i += 1;
-    }
-    while end > i && b[end - 1] == b' ' {
-        end -= 1;
-    }
-    if i == end {
-        return Ok(None);
-    }
-    let s = &b[i..end];
-    let (neg, digits) = if s[0] == b'-' { (true, &s[1..]) } else { (false, s) };
-    let mut mantissa: u64 = 0;
-    let mut n_digits = 0usize;
-    let mut n_frac = 0usize;
-    let mut point = false;
-    let mut fast = true;
-    for &c in digits {
-        match c {
-            b'0'..=b'9' if n_digits < 15 => {
-                mantissa = mantissa * 10 + u64::from(c - b'0');
-                n_digits += 1;
-                n_frac += usize::from(point);
-            }
-            b'.' if !point => point = true,
-            _ => {
-                fast = false;
-                break;
-            }
-        }
-    }
-    if fast && n_digits > 0 {
-        // m < 10^15 < 2^53 and 10^k (k ≤ 15) are exact: the quotient is correctly rounded.
-        let v = mantissa as f64 / POW10[n_frac];
-        return Ok(Some(if neg { -v } else { v }));
-    }
-    let t = std::str::from_utf8(s).map_err(|_| ())?;
-    crate::fields::parse_f64(t).map(Some).ok_or(())
-}
 
 /// A one-digit flag field (`I1`): `Ok(None)` blank or beyond the line, `Err(byte)` not a digit.
 fn digit_at(line: &[u8], col: usize) -> Result<Option<u8>, u8> {
@@ -211,6 +165,20 @@ impl<'a> Tables<'a> {
         out: &mut Vec<(ObsCode, ObsValue)>,
     ) -> Result<(), RinexIoError> {
         let Some(code) = t.codes[k] else { return Ok(()) };
+        // Common case: the whole F14.3,I1,I1 group present, flags blank or digits in range.
+        if let Some(f) = line.get(col..col + OBS_WIDTH) {
+            let flag = |c: u8, max: u8| match c {
+                b' ' => Some(None),
+                c if c.wrapping_sub(b'0') <= max => Some(Some(c - b'0')),
+                _ => None,
+            };
+            if let (Ok(Some(value)), Some(lli), Some(snr)) =
+                (parse_fixed(&f[..VALUE_WIDTH]), flag(f[14], 7), flag(f[15], 9))
+            {
+                out.push((code, ObsValue { value, lli, snr }));
+                return Ok(());
+            }
+        }
         let raw = cols(line, col, VALUE_WIDTH);
         let value = match parse_fixed(raw) {
             Ok(Some(v)) => v,
@@ -481,7 +449,7 @@ pub(crate) fn decode(path: &Path, header: &ObsHeader, body: &str, first_line: us
         if line.trim().is_empty() {
             continue;
         }
-        let Some((flag, declared)) = epoch_line(major, line) else {
+        let Some((flag, declared, time)) = epoch_header(major, line, ts) else {
             if !is_comment(line) {
                 stray.push(ObsWarning::StrayLine { line: n, text: line.chars().take(40).collect() });
             }
@@ -501,7 +469,6 @@ pub(crate) fn decode(path: &Path, header: &ObsHeader, body: &str, first_line: us
             }
             _ => {}
         }
-        let time = epoch_time(major, line, ts);
         let mut b = Block {
             line: n,
             time,
@@ -582,6 +549,54 @@ pub(crate) fn decode(path: &Path, header: &ObsHeader, body: &str, first_line: us
     Ok(Decoded { epochs, events, warnings, truncated, in_text, body_lines })
 }
 
+/// The time tag of an epoch line in `ts` (the fields of [`crate::scan`]'s walk, read from bytes).
+fn epoch_time(major: u8, b: &[u8], ts: TimeSystem) -> Option<GpsTime> {
+    let (y, rest) = if major >= 3 { (parse_int(cols(b, 2, 4))?, 7) } else { (parse_int(cols(b, 1, 2))?, 4) };
+    let y = if major >= 3 { y } else { y + if y < 80 { 2000 } else { 1900 } };
+    let mo = parse_int(cols(b, rest, 2))?;
+    let d = parse_int(cols(b, rest + 3, 2))?;
+    let h = parse_int(cols(b, rest + 6, 2))?;
+    let mi = parse_int(cols(b, rest + 9, 2))?;
+    let s = parse_fixed(cols(b, rest + 11, 11)).ok()??;
+    let small = |v: i64| (0..=255).contains(&v).then_some(v as u8);
+    if !(1980..=2200).contains(&y) {
+        return None;
+    }
+    calendar_to_gps(ts, y as i32, small(mo)?, small(d)?, small(h)?, small(mi)?, s)
+}
+
+/// An epoch line: (flag, number of satellites or special records, time tag in `ts`), or `None` when
+/// `line` is not one. RINEX 3: starts with `>`. RINEX 2: flag and count read, and the date reads
+/// (it may be blank only for event flags 2–5). Same rules as [`crate::scan`]'s walk.
+fn epoch_header(major: u8, line: &str, ts: TimeSystem) -> Option<(u8, usize, Option<GpsTime>)> {
+    let b = line.as_bytes();
+    let (flag_col, n_col) = if major >= 3 {
+        if b.first() != Some(&b'>') {
+            return None;
+        }
+        (31, 32)
+    } else {
+        (28, 29)
+    };
+    let flag = match cols(b, flag_col, 1) {
+        [c @ b'0'..=b'6'] => c - b'0',
+        _ => return None,
+    };
+    let n = cols(b, n_col, 3);
+    if n.trim_ascii().first() == Some(&b'-') {
+        return None;
+    }
+    let n = usize::try_from(parse_int(n)?).ok()?;
+    if major >= 3 {
+        return Some((flag, n, epoch_time(3, b, ts)));
+    }
+    if cols(b, 0, 26).trim_ascii().is_empty() {
+        return (2..=5).contains(&flag).then_some((flag, n, None));
+    }
+    let gps = epoch_time(2, b, TimeSystem::Gps)?;
+    Some((flag, n, if ts == TimeSystem::Gps { Some(gps) } else { epoch_time(2, b, ts) }))
+}
+
 /// The epoch flag's RINEX digit, for ordering epochs of the same time.
 fn flag_rank(f: EpochFlag) -> u8 {
     match f {
@@ -598,34 +613,5 @@ fn time_text(major: u8, line: &str) -> &str {
         field(line, 2, 27).trim()
     } else {
         field(line, 0, 26).trim()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    #[test]
-    fn fixed_fields_match_the_standard_parser_bit_for_bit() {
-        for s in [
-            "  22328592.731",
-            " -21674473.343",
-            "191050392.041",
-            "        -0.000",
-            "         0.5",
-            "  .125",
-            "7.",
-            "123456789012.345",
-            "1234567890123.456",
-        ] {
-            let want: f64 = s.trim().parse().unwrap();
-            let got = parse_fixed(s.as_bytes()).unwrap().unwrap();
-            assert_eq!(got.to_bits(), want.to_bits(), "{s:?}");
-        }
-        assert_eq!(parse_fixed(b"   1.5D+02").unwrap(), Some(150.0));
-        assert_eq!(parse_fixed(b"              ").unwrap(), None);
-        assert_eq!(parse_fixed(b""), Ok(None));
-        for bad in [&b"  12x.5"[..], b"  -", b" . ", b"1.2.3", b"NaN", b"inf", b"1e999"] {
-            assert!(parse_fixed(bad).is_err(), "{:?}", String::from_utf8_lossy(bad));
-        }
     }
 }
