@@ -45,7 +45,7 @@ use crate::fastnum::{parse_fixed, parse_int};
 use crate::fields::field;
 use crate::header::{ObsHeader, ObsTypes};
 use crate::obs::{Decoded, ObsEvent, ObsWarning};
-use crate::scan::{is_sat_line, truncation_detail};
+use crate::scan::truncation_detail;
 use crate::timescale::{calendar_to_gps, TimeSystem};
 use crate::RinexIoError;
 use rtkwave_core::{Constellation, EpochFlag, GpsTime, ObsCode, ObsEpoch, ObsValue, SatId, SatObs};
@@ -296,7 +296,8 @@ fn sort_and_merge(sats: &mut Vec<SatObs>) {
     });
 }
 
-/// Walks a RINEX 3 observation block (flag 0, 1 or 6): up to `declared` satellite lines.
+/// Walks a RINEX 3 observation block (flag 0, 1 or 6): `declared` satellite lines, fewer when an
+/// epoch line (`>`) comes first.
 fn block_v3(tables: &Tables<'_>, cur: &mut Cursor<'_>, b: &mut Block, decode: bool) {
     b.expected = b.declared;
     let mut sats: Vec<SatObs> = if decode { Vec::with_capacity(b.declared) } else { Vec::new() };
@@ -304,7 +305,8 @@ fn block_v3(tables: &Tables<'_>, cur: &mut Cursor<'_>, b: &mut Block, decode: bo
     while b.found < b.declared {
         let mark = cur.mark();
         let Some((n, line)) = cur.next_record() else { break };
-        if !is_sat_line(line) {
+        if line.starts_with('>') {
+            // The next epoch: this one is short.
             cur.reset(mark);
             break;
         }

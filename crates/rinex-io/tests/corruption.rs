@@ -1,10 +1,10 @@
 //! Random byte corruption never panics: every mutated file gives `Ok` (with consistent data) or a
-//! `RinexIoError`. The `rinex` crate can panic on corrupt CRINEX; those panics must be contained.
+//! `RinexIoError`, with either record decoder. The `rinex` crate can panic on corrupt CRINEX; those panics must be contained.
 
 mod common;
 use common::*;
 use proptest::prelude::*;
-use rtkwave_rinex_io::{read_nav_bytes, read_obs_bytes, ObsReadOptions};
+use rtkwave_rinex_io::{read_nav_bytes, read_obs_bytes, ObsDecoder, ObsReadOptions};
 use std::path::Path;
 
 mod crinex_gen {
@@ -82,11 +82,11 @@ fn apply(mut bytes: Vec<u8>, muts: &[Mutation]) -> Vec<u8> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 768, ..ProptestConfig::default() })]
     #[test]
-    fn mutated_files_never_panic(which in 0usize..6, muts in prop::collection::vec(mutation(), 1..6), lenient in any::<bool>()) {
+    fn mutated_files_never_panic(which in 0usize..6, muts in prop::collection::vec(mutation(), 1..6), lenient in any::<bool>(), with_crate in any::<bool>()) {
         let base = bases().swap_remove(which);
         let bytes = apply(base, &muts);
         let path = Path::new("mutated.obs");
-        match read_obs_bytes(path, bytes.clone(), ObsReadOptions { allow_truncated: lenient, ..ObsReadOptions::default() }) {
+        match read_obs_bytes(path, bytes.clone(), ObsReadOptions { allow_truncated: lenient, decoder: if with_crate { ObsDecoder::RinexCrate } else { ObsDecoder::Native } }) {
             Ok(f) => {
                 prop_assert!(!f.epochs.is_empty());
                 prop_assert!(f.epochs.windows(2).all(|w| w[0].time <= w[1].time));
