@@ -2,13 +2,15 @@
 //!
 //! On the UPC 1 h files (`glab-upc1-upc2-2010`, RINEX 2.11 gz, 3600 epochs) and the MatRTKLIB
 //! RINEX 3.04 file when the shared data is present (`$RTKWAVE_DATA` or `../shared/data`), and on a
-//! generated RINEX 2.11 file of the same size otherwise. Three stages are timed apart: gunzip alone,
-//! the `rinex` crate alone (`Rinex::parse` on the decompressed text), and the whole `read_obs`.
+//! generated RINEX 2.11 file of the same size otherwise. Stages timed apart: gunzip alone, the
+//! `rinex` crate alone (`Rinex::parse` on the decompressed text), and the whole `read_obs` with each
+//! record decoder (`read_obs/native`, the default, and `read_obs/rinex-crate`).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use rtkwave_rinex_io::{read_obs_with, ObsDecoder, ObsReadOptions};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -37,7 +39,11 @@ struct Case {
 fn cases() -> Vec<Case> {
     let mut out = Vec::new();
     if let Some(d) = data_dir() {
-        for (rel, epochs) in [("glab-upc1-upc2-2010/UPC10770.11o.gz", 3600), ("matrtklib-static-2024/base.obs", 301)] {
+        for (rel, epochs) in [
+            ("glab-upc1-upc2-2010/UPC20770.11o.gz", 3600),
+            ("glab-upc1-upc2-2010/UPC10770.11o.gz", 3600),
+            ("matrtklib-static-2024/base.obs", 301),
+        ] {
             let path = d.join(rel);
             if let Ok(raw) = std::fs::read(&path) {
                 let text = if raw.starts_with(&[0x1f, 0x8b]) { gunzip(&raw) } else { raw.clone() };
@@ -62,6 +68,13 @@ fn cases() -> Vec<Case> {
     out
 }
 
+fn decoders() -> [(&'static str, ObsReadOptions); 2] {
+    [
+        ("native", ObsReadOptions::default()),
+        ("rinex-crate", ObsReadOptions::default().with_decoder(ObsDecoder::RinexCrate)),
+    ]
+}
+
 fn bench(c: &mut Criterion) {
     for case in cases() {
         let mut g = c.benchmark_group(format!("obs-bytes/{}", case.name));
@@ -73,14 +86,18 @@ fn bench(c: &mut Criterion) {
         g.bench_function("rinex-crate-parse", |b| {
             b.iter(|| rinex::Rinex::parse(&mut std::io::BufReader::new(case.text.as_slice())).unwrap())
         });
-        g.bench_function("read_obs", |b| b.iter(|| rtkwave_rinex_io::read_obs(&case.path).unwrap()));
+        for (name, options) in decoders() {
+            g.bench_function(format!("read_obs/{name}"), |b| b.iter(|| read_obs_with(&case.path, options).unwrap()));
+        }
         g.finish();
         let mut g = c.benchmark_group(format!("obs-epochs/{}", case.name));
         g.sample_size(20);
         g.throughput(Throughput::Elements(case.epochs));
-        g.bench_function(BenchmarkId::new("read_obs", case.epochs), |b| {
-            b.iter(|| rtkwave_rinex_io::read_obs(&case.path).unwrap())
-        });
+        for (name, options) in decoders() {
+            g.bench_function(BenchmarkId::new(format!("read_obs/{name}"), case.epochs), |b| {
+                b.iter(|| read_obs_with(&case.path, options).unwrap())
+            });
+        }
         g.finish();
     }
     let nav = data_dir().map(|d| d.join("glab-upc1-upc2-2010/brdc0770.11n")).filter(|p| p.is_file());

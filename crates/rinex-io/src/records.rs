@@ -34,8 +34,11 @@
 //! keeps the last one and is reported as skipped. Satellites of a system without observation types
 //! in the header are passed over. Within the records, `COMMENT` lines (label in columns 61–80) are
 //! passed over, except as special records of an event. Truncation (the last epoch has fewer lines
-//! than declared, or its last line has no end of line) is reported in [`Decoded::truncated`]; the
-//! incomplete epoch is not decoded. Satellites come out sorted; a satellite listed twice is merged.
+//! than declared, or its last line has no end of line) is handed to the checks of [`crate::obs`]; the
+//! incomplete epoch is not decoded. RINEX 3 epochs take their declared count of lines; an epoch line
+//! (`>`) met before ends the epoch early, and such a short epoch inside the file is kept as it is
+//! (without a warning, as with the `rinex` crate). Satellites come out sorted; a satellite listed
+//! twice is merged.
 //!
 //! Allocation: one `Vec` per epoch (satellites, reserved at the declared count) and one per satellite
 //! (signals, reserved at its system's count of observables), nothing per field; the epoch vector is

@@ -1,6 +1,8 @@
 //! A structural walk over the observation records as text, independent of the `rinex` crate, to find
 //! what that crate does not report: a half-written last epoch (fewer record lines than the epoch line
 //! declares, or a last line cut without its end of line), lines that fit no epoch, and event epochs.
+//! Used with [`crate::ObsDecoder::RinexCrate`]; the native decoder ([`crate::records`]) does the same
+//! walk in its own pass (same epoch-line rules and truncation report, [`truncation_detail`]).
 //!
 //! Record layout (RINEX 2.11 Table A2, RINEX 3.04 Table A3): an epoch line declares the number of
 //! satellites n (or, for event flags 2–5, the number of special records that follow). RINEX 3 gives

@@ -1,5 +1,6 @@
 //! Random byte corruption never panics: every mutated file gives `Ok` (with consistent data) or a
-//! `RinexIoError`, with either record decoder. The `rinex` crate can panic on corrupt CRINEX; those panics must be contained.
+//! `RinexIoError`, with either record decoder. The `rinex` crate can panic on corrupt CRINEX; those panics
+//! must be contained.
 
 mod common;
 use common::*;
