@@ -88,6 +88,18 @@ impl Buf {
         self.data[i + j * self.stride] += v;
     }
 
+    /// The whole backing slice (column-major, column stride [`Self::rows_max`]).
+    #[inline(always)]
+    pub(crate) fn as_slice(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// The whole backing slice, mutable.
+    #[inline(always)]
+    pub(crate) fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+
     /// Column `j`, rows `0..rows`.
     #[inline]
     pub(crate) fn col(&self, j: usize, rows: usize) -> &[f64] {
@@ -127,8 +139,13 @@ impl Buf {
         let (rows, cols) = (src.nrows(), src.ncols());
         for j in 0..cols {
             let dst = self.col_mut(j, rows);
-            for (i, d) in dst.iter_mut().enumerate() {
-                *d = src[(i, j)];
+            match src.col(j).try_as_col_major() {
+                Some(c) => dst.copy_from_slice(c.as_slice()),
+                None => {
+                    for (i, d) in dst.iter_mut().enumerate() {
+                        *d = src[(i, j)];
+                    }
+                }
             }
         }
     }
@@ -147,6 +164,9 @@ impl Buf {
     /// Checks the leading `rows × cols` block for NaN / infinity.
     pub(crate) fn check_finite(&self, what: &'static str, rows: usize, cols: usize) -> Result<()> {
         for j in 0..cols {
+            if crate::kernels::all_finite(self.col(j, rows)) {
+                continue;
+            }
             if let Some(i) = self.col(j, rows).iter().position(|v| !v.is_finite()) {
                 return Err(KalmanError::NonFinite { what, index: i * cols + j });
             }
@@ -165,6 +185,15 @@ pub(crate) fn gemm(dst: MatMut<'_, f64>, accumulate: bool, a: MatRef<'_, f64>, b
 /// Checks every entry of a matrix view for NaN / infinity.
 pub(crate) fn check_finite_view(what: &'static str, a: MatRef<'_, f64>) -> Result<()> {
     for j in 0..a.ncols() {
+        if let Some(c) = a.col(j).try_as_col_major() {
+            let c = c.as_slice();
+            if crate::kernels::all_finite(c) {
+                continue;
+            }
+            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+                return Err(KalmanError::NonFinite { what, index: i * a.ncols() + j });
+            }
+        }
         for i in 0..a.nrows() {
             if !a[(i, j)].is_finite() {
                 return Err(KalmanError::NonFinite { what, index: i * a.ncols() + j });

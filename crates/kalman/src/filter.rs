@@ -30,11 +30,16 @@
 
 use faer::MatRef;
 
-use crate::dense::{check_finite_view, cholesky_solve, gemm, lower_solve, Buf, Cholesky};
+use crate::dense::{check_finite_view, gemm, Buf};
 use crate::dynamics::Dynamics;
 use crate::error::{check_finite, KalmanError, Result};
+use crate::kernels::{
+    axpy_add, axpy_sub, cholesky_lower, combine_columns, dot, gemm_nt, inverse_diagonal, mirror_lower,
+    right_solve_lower, right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower,
+};
 use crate::measurement::MeasurementModel;
 use crate::resolve::{AmbiguityConfig, FixOutput, ResolveWorkspace};
+use crate::sparse::RowSparse;
 use crate::state::FilterState;
 use crate::stats::chi_square_quantile_upper;
 
@@ -57,6 +62,20 @@ pub struct FilterConfig {
     pub initial_acceleration_variance_m2_s4: f64,
     /// Ambiguity resolution settings.
     pub ambiguity: AmbiguityConfig,
+    /// How the update forms P⁺ (default [`CovarianceUpdate::Cholesky`]; see the module docs).
+    pub covariance_update: CovarianceUpdate,
+}
+
+/// The formula of the covariance update (module docs, "Covariance update"). Both give the same P⁺ in exact
+/// arithmetic and both are exactly symmetric; they differ in cost and in how rounding enters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CovarianceUpdate {
+    /// P⁺ = P⁻ − Yᵀ Y with Y = L⁻¹ H P⁻, S = L Lᵀ: a symmetric rank-m downdate, no gain formed.
+    #[default]
+    Cholesky,
+    /// Joseph form P⁺ = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ with K = P⁻ Hᵀ S⁻¹ (Bucy & Joseph 1968): about twice
+    /// the arithmetic, first-order insensitive to errors in K.
+    Joseph,
 }
 
 impl FilterConfig {
@@ -72,6 +91,7 @@ impl FilterConfig {
             initial_velocity_variance_m2_s2: 100.0,
             initial_acceleration_variance_m2_s4: 100.0,
             ambiguity: AmbiguityConfig::default(),
+            covariance_update: CovarianceUpdate::default(),
         }
     }
 
@@ -194,40 +214,62 @@ impl UpdateOutput {
     }
 }
 
-/// Scratch buffers of the update.
+/// Scratch buffers of the update (and of the prediction's Φ P Φᵀ).
 #[derive(Debug)]
 pub(crate) struct Workspace {
-    pht: Buf,
-    l: Buf,
+    /// H by rows.
+    sp: RowSparse,
+    /// R as given, then its symmetric part (m × m).
+    rsym: Buf,
+    /// Cholesky factor of sym(R) (lower), for the positive-definiteness check.
     lr: Buf,
-    kt: Buf,
-    kr: Buf,
-    sv: Buf,
-    dx: Buf,
+    /// P Hᵀ (n × m), then Yᵀ = P Hᵀ L⁻ᵀ in place.
+    u: Buf,
+    /// Cholesky factor L of S (lower).
+    l: Buf,
+    /// L⁻¹ v.
+    z: Vec<f64>,
+    /// S⁻¹ v.
+    sv: Vec<f64>,
+    /// Δx = K v.
+    dx: Vec<f64>,
+    /// diag(S⁻¹).
+    sinv_diag: Vec<f64>,
+    /// (P Hᵀ)ᵀ = H P (m × n), for S by columns.
+    ut: Buf,
+    /// L⁻ᵀ (m × m), for diag(S⁻¹).
+    tinv: Buf,
+    /// P⁺ before commit.
+    pn: Buf,
+    /// Joseph form: the gain K (n × m), I − K H, (I − K H) P, K R.
+    k: Buf,
     a: Buf,
     b: Buf,
-    pn: Buf,
-    linv: Buf,
+    kr: Buf,
+    /// Prediction scratch.
     tmp: Buf,
-    chol: Cholesky,
 }
 
 impl Workspace {
     fn new(n_max: usize, m_max: usize) -> Self {
         Self {
-            pht: Buf::new(n_max, m_max),
-            l: Buf::new(m_max, m_max),
+            sp: RowSparse::new(m_max, n_max),
+            rsym: Buf::new(m_max, m_max),
             lr: Buf::new(m_max, m_max),
-            kt: Buf::new(m_max, n_max),
-            kr: Buf::new(n_max, m_max),
-            sv: Buf::new(m_max, 1),
-            dx: Buf::new(n_max, 1),
+            u: Buf::new(n_max, m_max),
+            l: Buf::new(m_max, m_max),
+            z: vec![0.0; m_max],
+            sv: vec![0.0; m_max],
+            dx: vec![0.0; n_max],
+            sinv_diag: vec![0.0; m_max],
+            ut: Buf::new(m_max, n_max),
+            tinv: Buf::new(m_max, m_max),
+            pn: Buf::new(n_max, n_max),
+            k: Buf::new(n_max, m_max),
             a: Buf::new(n_max, n_max),
             b: Buf::new(n_max, n_max),
-            pn: Buf::new(n_max, n_max),
-            linv: Buf::new(m_max, m_max),
+            kr: Buf::new(n_max, m_max),
             tmp: Buf::new(n_max, n_max),
-            chol: Cholesky::new(m_max.max(n_max)),
         }
     }
 }
@@ -412,9 +454,10 @@ impl KalmanFilter {
             &mut self.out,
             &self.lom_crit,
             self.config.lom_significance,
+            self.config.covariance_update,
             state,
             model.innovation(),
-            model.h(),
+            Design::Model(model),
             model.r(),
         )?;
         Ok(&self.out)
@@ -439,9 +482,10 @@ impl KalmanFilter {
             &mut self.out,
             &self.lom_crit,
             self.config.lom_significance,
+            self.config.covariance_update,
             state,
             innovation,
-            h,
+            Design::Dense(h),
             r,
         )?;
         Ok(&self.out)
@@ -463,32 +507,38 @@ impl KalmanFilter {
     }
 }
 
+/// Where the update takes H from.
+#[derive(Clone, Copy)]
+pub(crate) enum Design<'a> {
+    /// A [`MeasurementModel`] with its recorded row patterns.
+    Model(&'a MeasurementModel),
+    /// A dense view (scanned for its nonzeros).
+    Dense(MatRef<'a, f64>),
+}
+
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn update_impl(
     ws: &mut Workspace,
     out: &mut UpdateOutput,
     lom_crit: &[f64],
     alpha: f64,
+    form: CovarianceUpdate,
     state: &mut FilterState,
     v: &[f64],
-    h: MatRef<'_, f64>,
+    h: Design<'_>,
     r: MatRef<'_, f64>,
 ) -> Result<()> {
     let n = state.n;
     let m = v.len();
-    if h.nrows() != m {
-        return Err(KalmanError::DimensionMismatch {
-            what: "H rows vs innovation length",
-            expected: m,
-            got: h.nrows(),
-        });
+    let (h_rows, h_cols) = match h {
+        Design::Model(model) => (model.rows(), model.cols()),
+        Design::Dense(h) => (h.nrows(), h.ncols()),
+    };
+    if h_rows != m {
+        return Err(KalmanError::DimensionMismatch { what: "H rows vs innovation length", expected: m, got: h_rows });
     }
-    if h.ncols() != n {
-        return Err(KalmanError::DimensionMismatch {
-            what: "H columns vs state dimension",
-            expected: n,
-            got: h.ncols(),
-        });
+    if h_cols != n {
+        return Err(KalmanError::DimensionMismatch { what: "H columns vs state dimension", expected: n, got: h_cols });
     }
     if r.nrows() != m || r.ncols() != m {
         return Err(KalmanError::DimensionMismatch {
@@ -505,7 +555,10 @@ pub(crate) fn update_impl(
         });
     }
     check_finite("innovation", v)?;
-    check_finite_view("H", h)?;
+    match h {
+        Design::Model(model) => model.fill_sparse(&mut ws.sp)?,
+        Design::Dense(h) => ws.sp.from_dense(h)?,
+    }
     check_finite_view("R", r)?;
     out.m = m;
     out.innovation[..m].copy_from_slice(v);
@@ -516,71 +569,8 @@ pub(crate) fn update_impl(
         out.innovation_norm2 = 0.0;
         return Ok(());
     }
-    // R must be SPD (symmetrised copy).
-    ws.lr.copy_from(r);
-    ws.lr.symmetrise(m);
-    ws.chol.factor(&mut ws.lr, m, "measurement covariance R")?;
-
-    let p = state.p.view(n, n);
-    // PHᵀ (n × m).
-    gemm(ws.pht.view_mut(n, m), false, p, h.transpose(), 1.0);
-    // S = H PHᵀ + R.
-    out.s.copy_from(r);
-    gemm(out.s.view_mut(m, m), true, h, ws.pht.view(n, m), 1.0);
-    out.s.symmetrise(m);
-    ws.l.copy_from(out.s.view(m, m));
-    ws.chol.factor(&mut ws.l, m, "innovation covariance S = H P Hᵀ + R")?;
-
-    // Kᵀ = S⁻¹ (PHᵀ)ᵀ (m × n).
-    ws.kt.copy_from(ws.pht.view(n, m).transpose());
-    cholesky_solve(&ws.l, m, ws.kt.view_mut(m, n));
-    // S⁻¹ v.
-    ws.sv.col_mut(0, m).copy_from_slice(v);
-    cholesky_solve(&ws.l, m, ws.sv.view_mut(m, 1));
-    let norm2: f64 = v.iter().zip(ws.sv.col(0, m)).map(|(a, b)| a * b).sum();
-    // Δx = K v = PHᵀ S⁻¹ v.
-    gemm(ws.dx.view_mut(n, 1), false, ws.pht.view(n, m), ws.sv.view(m, 1), 1.0);
-
-    // Joseph form. A = I − K H.
-    gemm(ws.a.view_mut(n, n), false, ws.kt.view(m, n).transpose(), h, -1.0);
-    for i in 0..n {
-        ws.a.add(i, i, 1.0);
-    }
-    // B = A P; P⁺ = B Aᵀ + (K R) Kᵀ.
-    gemm(ws.b.view_mut(n, n), false, ws.a.view(n, n), p, 1.0);
-    gemm(ws.pn.view_mut(n, n), false, ws.b.view(n, n), ws.a.view(n, n).transpose(), 1.0);
-    gemm(ws.kr.view_mut(n, m), false, ws.kt.view(m, n).transpose(), r, 1.0);
-    gemm(ws.pn.view_mut(n, n), true, ws.kr.view(n, m), ws.kt.view(m, n), 1.0);
-    ws.pn.symmetrise(n);
-    ws.pn.check_finite("updated covariance", n, n)?;
-    ws.dx.check_finite("state correction", n, 1)?;
-    for i in 0..n {
-        if !(ws.pn.get(i, i) > 0.0) {
-            return Err(KalmanError::NotPositiveDefinite {
-                matrix: "updated covariance P⁺ (diagonal)",
-                pivot: i,
-                dim: n,
-            });
-        }
-    }
-
-    // Post-fit residuals ê = v − H Δx.
-    {
-        let res = &mut out.residuals[..m];
-        res.copy_from_slice(v);
-        let resm = faer::MatMut::from_column_major_slice_mut(res, m, 1);
-        gemm(resm, true, h, ws.dx.view(n, 1), -1.0);
-    }
-    // w-tests: diag(S⁻¹)_i = Σ_k (L⁻¹)_{ki}².
-    ws.linv.zero(m, m);
-    for i in 0..m {
-        ws.linv.set(i, i, 1.0);
-    }
-    lower_solve(&ws.l, m, ws.linv.view_mut(m, m));
-    for i in 0..m {
-        let d: f64 = ws.linv.col(i, m)[i..].iter().map(|x| x * x).sum();
-        out.w_tests[i] = ws.sv.get(i, 0) / d.sqrt();
-    }
+    ws.rsym.copy_from(r);
+    let norm2 = numeric(ws, out, &state.p, n, v, form)?;
     out.innovation_norm2 = norm2;
     out.lom = norm2 / m as f64;
     out.lom_dof = m;
@@ -590,12 +580,242 @@ pub(crate) fn update_impl(
     };
 
     // Commit.
-    for (i, xi) in state.x[..n].iter_mut().enumerate() {
-        *xi += ws.dx.get(i, 0);
+    for (xi, d) in state.x[..n].iter_mut().zip(&ws.dx[..n]) {
+        *xi += d;
     }
     for j in 0..n {
         state.p.col_mut(j, n).copy_from_slice(ws.pn.col(j, n));
     }
     state.updates += 1;
     Ok(())
+}
+
+/// The numerical part of the update, AVX2 instantiation when the CPU has it (bit-identical to the baseline
+/// one: see [`crate::kernels`]). Returns vᵀ S⁻¹ v; fills `out` (S, residuals, w-tests) and `ws.dx`, `ws.pn`.
+fn numeric(
+    ws: &mut Workspace,
+    out: &mut UpdateOutput,
+    p: &Buf,
+    n: usize,
+    v: &[f64],
+    form: CovarianceUpdate,
+) -> Result<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of `numeric_avx2`.
+        return unsafe { numeric_avx2(ws, out, p, n, v, form) };
+    }
+    numeric_inline(ws, out, p, n, v, form)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn numeric_avx2(
+    ws: &mut Workspace,
+    out: &mut UpdateOutput,
+    p: &Buf,
+    n: usize,
+    v: &[f64],
+    form: CovarianceUpdate,
+) -> Result<f64> {
+    numeric_inline(ws, out, p, n, v, form)
+}
+
+/// See the module docs for the algebra; every step names its formula.
+#[inline(always)]
+fn numeric_inline(
+    ws: &mut Workspace,
+    out: &mut UpdateOutput,
+    p: &Buf,
+    n: usize,
+    v: &[f64],
+    form: CovarianceUpdate,
+) -> Result<f64> {
+    let m = v.len();
+    let Workspace { sp, rsym, lr, u, ut, l, z, sv, dx, sinv_diag, tinv, pn, k, a, b, kr, .. } = ws;
+    let ldm = l.rows_max();
+    let ldn = u.rows_max();
+    let ldp = p.rows_max();
+    let lds = out.s.rows_max();
+    let pd = p.as_slice();
+
+    // Lower triangle of sym(R) = (R + Rᵀ)/2 (R as given is in `rsym`).
+    {
+        let (rd, lrd) = (rsym.as_slice(), lr.as_mut_slice());
+        for j in 0..m {
+            for i in j..m {
+                lrd[i + j * ldm] = 0.5 * (rd[i + j * ldm] + rd[j + i * ldm]);
+            }
+        }
+    }
+
+    // U = P Hᵀ: column i is Σ_c H_ic P[:, c] over the nonzeros of row i.
+    {
+        let ud = u.as_mut_slice();
+        for i in 0..m {
+            let (cols, vals) = sp.row(i);
+            combine_columns(&mut ud[i * ldn..i * ldn + n], None, pd, ldp, n, cols, vals);
+        }
+    }
+
+    // S = H U + sym(R), lower triangle by columns: S[i.., i] = sym(R)[i.., i] + Σ_c H_ic (H P)[i.., c] with
+    // H P = Uᵀ (contiguous columns), i.e. S_ri = R_ri + (H U)_ir for r ≥ i: symmetric by construction.
+    {
+        let ldt = ut.rows_max();
+        let (ud, utd) = (u.as_slice(), ut.as_mut_slice());
+        for i in 0..m {
+            for (c, &uc) in ud[i * ldn..i * ldn + n].iter().enumerate() {
+                utd[i + c * ldt] = uc;
+            }
+        }
+        let (ld_, lrd) = (l.as_mut_slice(), lr.as_slice());
+        for i in 0..m {
+            let (cols, vals) = sp.row(i);
+            let o = i + i * ldm;
+            combine_columns(&mut ld_[o..o + m - i], Some(&lrd[o..o + m - i]), &utd[i..], ldt, m - i, cols, vals);
+        }
+        let sd = out.s.as_mut_slice();
+        for j in 0..m {
+            for i in j..m {
+                let v = ld_[i + j * ldm];
+                sd[i + j * lds] = v;
+                sd[j + i * lds] = v;
+            }
+        }
+    }
+    // R must be positive definite (its symmetric part: Cholesky of the lower triangle of `lr`).
+    cholesky_lower(lr.as_mut_slice(), ldm, m).map_err(|pivot| KalmanError::NotPositiveDefinite {
+        matrix: "measurement covariance R",
+        pivot,
+        dim: m,
+    })?;
+    cholesky_lower(l.as_mut_slice(), ldm, m).map_err(|pivot| KalmanError::NotPositiveDefinite {
+        matrix: "innovation covariance S = H P Hᵀ + R",
+        pivot,
+        dim: m,
+    })?;
+    let ld = l.as_slice();
+
+    // Yᵀ = U L⁻ᵀ (n × m, in place): then K = Yᵀ L⁻¹ and H P = L Y.
+    right_solve_lower_transpose(ld, ldm, m, u.as_mut_slice(), ldn, |_| n);
+    // z = L⁻¹ v, vᵀ S⁻¹ v = zᵀ z, S⁻¹ v = L⁻ᵀ z.
+    let z = &mut z[..m];
+    z.copy_from_slice(v);
+    solve_lower(ld, ldm, m, z);
+    let norm2 = dot(z, z);
+    let sv = &mut sv[..m];
+    sv.copy_from_slice(z);
+    solve_lower_transpose(ld, ldm, m, sv);
+    // Δx = K v = Yᵀ z.
+    let dx = &mut dx[..n];
+    dx.fill(0.0);
+    gemm_nt(dx, n, (0, 0), u.as_slice(), ldn, 0, z, (0, 1), 0, (n, 1), 0..m, 1.0);
+
+    let ldpn = pn.rows_max();
+    match form {
+        CovarianceUpdate::Cholesky => {
+            // P⁺ = P − Yᵀ Y (lower triangle, then mirrored).
+            sub_syrk_lower(pn.as_mut_slice(), ldpn, pd, ldp, u.as_slice(), ldn, n, m);
+        }
+        CovarianceUpdate::Joseph => {
+            rsym.symmetrise(m);
+            // K = Yᵀ L⁻¹.
+            for j in 0..m {
+                k.col_mut(j, n).copy_from_slice(u.col(j, n));
+            }
+            right_solve_lower(ld, ldm, m, k.as_mut_slice(), ldn, n);
+            // A = I − K H: column c of A loses Σ_i H_ic K[:, i].
+            for j in 0..n {
+                let aj = a.col_mut(j, n);
+                aj.fill(0.0);
+                aj[j] = 1.0;
+            }
+            let lda = a.rows_max();
+            {
+                let ad = a.as_mut_slice();
+                for i in 0..m {
+                    let (cols, vals) = sp.row(i);
+                    let ki = k.col(i, n);
+                    for (&c, &h) in cols.iter().zip(vals) {
+                        axpy_sub(&mut ad[c * lda..c * lda + n], h, ki);
+                    }
+                }
+            }
+            // B = A P: column j is Σ_c P_cj A[:, c].
+            let ldb = b.rows_max();
+            {
+                let (ad, bd) = (a.as_slice(), b.as_mut_slice());
+                for j in 0..n {
+                    let bj = &mut bd[j * ldb..j * ldb + n];
+                    bj.fill(0.0);
+                    for c in 0..n {
+                        let pcj = pd[c + j * ldp];
+                        if pcj != 0.0 {
+                            axpy_add(bj, pcj, &ad[c * lda..c * lda + n]);
+                        }
+                    }
+                }
+            }
+            // K R (sym(R); zeros skipped: R is block-structured).
+            let ldk = k.rows_max();
+            {
+                let (kd, krd) = (k.as_slice(), kr.as_mut_slice());
+                for j in 0..m {
+                    let krj = &mut krd[j * ldk..j * ldk + n];
+                    krj.fill(0.0);
+                    let rj = rsym.col(j, m);
+                    for (i, &rij) in rj.iter().enumerate() {
+                        if rij != 0.0 {
+                            axpy_add(krj, rij, &kd[i * ldk..i * ldk + n]);
+                        }
+                    }
+                }
+            }
+            // P⁺ = B Aᵀ + (K R) Kᵀ, lower triangle: column j rows j..n.
+            {
+                let (ad, bd, kd, krd, pnd) =
+                    (a.as_slice(), b.as_slice(), k.as_slice(), kr.as_slice(), pn.as_mut_slice());
+                for j in 0..n {
+                    let dj = &mut pnd[j * ldpn + j..j * ldpn + n];
+                    dj.fill(0.0);
+                    for c in 0..n {
+                        let ajc = ad[j + c * lda];
+                        if ajc != 0.0 {
+                            axpy_add(dj, ajc, &bd[c * ldb + j..c * ldb + n]);
+                        }
+                    }
+                    for i in 0..m {
+                        let kji = kd[j + i * ldk];
+                        if kji != 0.0 {
+                            axpy_add(dj, kji, &krd[i * ldk + j..i * ldk + n]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    mirror_lower(pn.as_mut_slice(), ldpn, n);
+    pn.check_finite("updated covariance", n, n)?;
+    check_finite("state correction", dx)?;
+    for i in 0..n {
+        if !(pn.get(i, i) > 0.0) {
+            return Err(KalmanError::NotPositiveDefinite {
+                matrix: "updated covariance P⁺ (diagonal)",
+                pivot: i,
+                dim: n,
+            });
+        }
+    }
+
+    // Post-fit residuals ê = v − H Δx.
+    let res = &mut out.residuals[..m];
+    res.copy_from_slice(v);
+    sp.sub_mul_vec(dx, res);
+    // w-tests: w_i = (S⁻¹ v)_i / √((S⁻¹)_ii), diag(S⁻¹)_i = Σ_k (L⁻¹)²_ki.
+    let ldt = tinv.rows_max();
+    inverse_diagonal(ld, ldm, m, tinv.as_mut_slice(), ldt, sinv_diag);
+    for i in 0..m {
+        out.w_tests[i] = sv[i] / sinv_diag[i].sqrt();
+    }
+    Ok(norm2)
 }

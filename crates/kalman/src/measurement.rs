@@ -20,11 +20,24 @@
 //! a code double difference has the same geometry part and no ambiguity. That is exactly what
 //! [`MeasurementModel::push_double_difference`] writes. The DD covariance R = D Q_SD Dᵀ is correlated through
 //! the common reference (RTKLIB `ddcov()`); the caller fills it with [`MeasurementModel::set_r`].
+//!
+//! # Recorded sparsity
+//!
+//! The model records, per row, the columns written through [`MeasurementModel::set_h`] and
+//! [`MeasurementModel::push_double_difference`] (up to 8 per row, columns ascending), so the update visits
+//! only those entries (see `sparse`). A row with more columns, or every row once [`MeasurementModel::h_mut`]
+//! has handed out a mutable view, is scanned in full instead: the result is the same either way.
 
 use faer::{MatMut, MatRef};
 
 use crate::dense::Buf;
 use crate::error::{KalmanError, Result};
+use crate::sparse::RowSparse;
+
+/// Columns recorded per row before the row is treated as dense.
+const ROW_PATTERN_MAX: usize = 8;
+/// `row_nnz` marker: the row's nonzeros are not recorded (scan it).
+const ROW_DENSE: u8 = u8::MAX;
 
 /// Ambiguity columns of one carrier-phase double difference.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,6 +58,10 @@ pub struct MeasurementModel {
     innovation: Vec<f64>,
     h: Buf,
     r: Buf,
+    /// Per row: number of recorded columns, or [`ROW_DENSE`].
+    row_nnz: Vec<u8>,
+    /// Per row: the recorded columns (ascending), `ROW_PATTERN_MAX` slots per row.
+    row_cols: Vec<u32>,
 }
 
 impl MeasurementModel {
@@ -56,6 +73,8 @@ impl MeasurementModel {
             innovation: vec![0.0; max_measurements.max(1)],
             h: Buf::new(max_measurements, max_states),
             r: Buf::new(max_measurements, max_measurements),
+            row_nnz: vec![0; max_measurements.max(1)],
+            row_cols: vec![0; max_measurements.max(1) * ROW_PATTERN_MAX],
         }
     }
 
@@ -87,12 +106,28 @@ impl MeasurementModel {
         let i = self.m;
         self.m += 1;
         self.innovation[i] = innovation;
-        for j in 0..self.n {
-            self.h.set(i, j, 0.0);
+        // Clear what the row's previous occupant left in H: outside the recorded columns a row is zero.
+        let stride = self.h.rows_max();
+        let hd = self.h.as_mut_slice();
+        match self.row_nnz[i] {
+            ROW_DENSE => {
+                for v in hd.iter_mut().skip(i).step_by(stride) {
+                    *v = 0.0;
+                }
+            }
+            k => {
+                for &c in &self.row_cols[i * ROW_PATTERN_MAX..i * ROW_PATTERN_MAX + usize::from(k)] {
+                    hd[i + c as usize * stride] = 0.0;
+                }
+            }
         }
-        for k in 0..self.m {
-            self.r.set(i, k, 0.0);
-            self.r.set(k, i, 0.0);
+        self.row_nnz[i] = 0;
+        // New row and column of R: zero.
+        let rs = self.r.rows_max();
+        let rd = self.r.as_mut_slice();
+        rd[i * rs..i * rs + i + 1].fill(0.0);
+        for v in rd.iter_mut().skip(i).step_by(rs).take(i) {
+            *v = 0.0;
         }
         Ok(i)
     }
@@ -137,10 +172,13 @@ impl MeasurementModel {
         let i = self.push_row(innovation_m)?;
         for k in 0..3 {
             self.h.set(i, k, -(los_sat[k] - los_ref[k]));
+            self.record(i, k);
         }
         if let Some(a) = ambiguity {
             self.h.set(i, a.satellite_index, a.wavelength_m);
             self.h.set(i, a.reference_index, -a.wavelength_m);
+            self.record(i, a.satellite_index);
+            self.record(i, a.reference_index);
         }
         Ok(i)
     }
@@ -160,6 +198,7 @@ impl MeasurementModel {
         self.check_index("H row", row, self.m)?;
         self.check_index("H column", col, self.n)?;
         self.h.set(row, col, value);
+        self.record(row, col);
         Ok(())
     }
 
@@ -189,8 +228,10 @@ impl MeasurementModel {
         self.h.view(self.m, self.n)
     }
 
-    /// Mutable H (m × n).
+    /// Mutable H (m × n). The rows' recorded columns are forgotten (any entry may change through the view):
+    /// the next update scans these rows in full.
     pub fn h_mut(&mut self) -> MatMut<'_, f64> {
+        self.row_nnz[..self.m].fill(ROW_DENSE);
         self.h.view_mut(self.m, self.n)
     }
 
@@ -202,6 +243,49 @@ impl MeasurementModel {
     /// Mutable R (m × m).
     pub fn r_mut(&mut self) -> MatMut<'_, f64> {
         self.r.view_mut(self.m, self.m)
+    }
+
+    /// Records column `col` of row `row` as possibly nonzero (kept ascending; the row turns dense when full).
+    #[inline]
+    fn record(&mut self, row: usize, col: usize) {
+        let k = self.row_nnz[row];
+        if k == ROW_DENSE {
+            return;
+        }
+        let k = usize::from(k);
+        let c = col as u32;
+        let slots = &mut self.row_cols[row * ROW_PATTERN_MAX..(row + 1) * ROW_PATTERN_MAX];
+        // Columns usually arrive ascending: scan from the end.
+        let mut pos = k;
+        while pos > 0 && slots[pos - 1] > c {
+            pos -= 1;
+        }
+        if pos > 0 && slots[pos - 1] == c {
+            return;
+        }
+        if k == ROW_PATTERN_MAX {
+            self.row_nnz[row] = ROW_DENSE;
+            return;
+        }
+        slots.copy_within(pos..k, pos + 1);
+        slots[pos] = c;
+        self.row_nnz[row] = (k + 1) as u8;
+    }
+
+    /// The nonzeros of H by row, from the recorded columns (rows marked dense are scanned).
+    pub(crate) fn fill_sparse(&self, sp: &mut RowSparse) -> Result<()> {
+        let (m, n) = (self.m, self.n);
+        sp.begin(m, n)?;
+        for i in 0..m {
+            let k = self.row_nnz[i];
+            if k == ROW_DENSE {
+                sp.push_row(n, (0..n).map(|j| (j, self.h.get(i, j))))?;
+            } else {
+                let cols = &self.row_cols[i * ROW_PATTERN_MAX..i * ROW_PATTERN_MAX + usize::from(k)];
+                sp.push_row(n, cols.iter().map(|&j| (j as usize, self.h.get(i, j as usize))))?;
+            }
+        }
+        Ok(())
     }
 
     fn check_index(&self, what: &'static str, i: usize, len: usize) -> Result<()> {

@@ -27,7 +27,7 @@ use faer::MatRef;
 
 use crate::dense::{cholesky_solve, gemm, lower_solve, Buf, Cholesky};
 use crate::error::{KalmanError, Result};
-use crate::filter::{update_impl, KalmanFilter};
+use crate::filter::{update_impl, Design, KalmanFilter};
 use crate::lambda::{IlsSummary, Lambda};
 use crate::state::{AmbiguityKey, FilterState};
 
@@ -378,9 +378,10 @@ impl KalmanFilter {
             &mut self.hold_out,
             &self.lom_crit,
             self.config.lom_significance,
+            self.config.covariance_update,
             state,
             meas.innovation(),
-            meas.h(),
+            Design::Model(meas),
             meas.r(),
         )
     }

@@ -1,0 +1,60 @@
+//! Runs one benchmark workload in a loop, for instruction counts under callgrind / cachegrind:
+//!
+//! `valgrind --tool=callgrind target/release/examples/profile update_l1l2 1000`
+//!
+//! Workloads: `update_l1`, `update_l1l2`, `lambda8`, `lambda16`, `lambda24`, `resolve16`.
+
+#[path = "../benches/problems.rs"]
+mod problems;
+
+use problems::{lambda_problem, resolve_problem, UpdateProblem, L1_M, L2_M};
+use rtkwave_kalman::Lambda;
+use std::hint::black_box;
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let which = args.next().unwrap_or_else(|| "update_l1l2".into());
+    let iters: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(1000);
+    let mut acc = 0.0;
+    let t0 = std::time::Instant::now();
+    match which.as_str() {
+        "update_l1" | "update_l1l2" => {
+            let wl: &[f64] = if which == "update_l1" { &[L1_M] } else { &[L1_M, L2_M] };
+            let mut p = UpdateProblem::new(wl);
+            for _ in 0..iters {
+                acc += p.run();
+            }
+        }
+        "lambda8" | "lambda16" | "lambda24" => {
+            let n: usize = which[6..].parse().unwrap();
+            let (a, q) = lambda_problem(n);
+            let mut lam = Lambda::with_capacity(n, 1_000_000);
+            for _ in 0..iters {
+                acc += lam.solve(black_box(&a), q.as_ref()).unwrap().ratio;
+            }
+        }
+        "resolve16" => {
+            let (mut kf, st, pairs) = resolve_problem();
+            for _ in 0..iters {
+                acc += kf.resolve(&st, &pairs).unwrap().ratio;
+            }
+        }
+        "stats" => {
+            for n in [8usize, 16, 24] {
+                let (a, q) = lambda_problem(n);
+                let mut lam = Lambda::with_capacity(n, 1_000_000);
+                let s = lam.solve(&a, q.as_ref()).unwrap();
+                println!("lambda{n}: {s:?}");
+            }
+            let (mut kf, st, pairs) = resolve_problem();
+            let f = kf.resolve(&st, &pairs).unwrap();
+            println!("resolve16: ratio {} status {:?} norms {:?}", f.ratio, f.status, f.squared_norms);
+        }
+        other => {
+            eprintln!("unknown workload {other}");
+            std::process::exit(2);
+        }
+    }
+    let ns = t0.elapsed().as_nanos() as f64 / iters.max(1) as f64;
+    println!("{which} x{iters}: {:.3} µs/iteration, checksum {acc}", ns / 1e3);
+}

@@ -1,0 +1,489 @@
+//! Hand-written dense kernels for the epoch-sized matrices of the update and the resolve step (n ≈ 3…100
+//! states, m ≈ 1…200 measurements, q ≤ 100 ambiguities), on column-major slices with an explicit column
+//! stride `ld` (entry (i, j) at `i + j * ld`, the layout of [`crate::dense::Buf`]).
+//!
+//! # Why not faer here
+//!
+//! At these sizes a faer call spends more in dispatch, blocking and workspace set-up than in arithmetic:
+//! profiled with callgrind on the 9-satellite L1+L2 update (n = 21, m = 32), the two 32 × 32 Cholesky
+//! factorisations (R and S) took ≈ 40 000 instructions and the eight products ≈ 146 000, i.e. 60 % of
+//! the update for ≈ 30 000 useful multiply-adds. The loops below are written so that every inner loop is
+//! an axpy over a contiguous column, x ← x ± a·y, which LLVM vectorises *without reassociating*: the result
+//! is bit for bit that of the scalar loop whatever the vector width, so the AVX2 instantiation of the
+//! update (runtime-detected, [`crate::filter`]) and the baseline x86-64 build give identical numbers.
+//! Reductions (dot products) stay scalar and sequential for the same reason. Zero multipliers are skipped
+//! (exactly: x − 0·y = x for finite y), which makes the Cholesky factor of a block-diagonal R cost only
+//! its blocks.
+//!
+//! faer is still used where its cost is amortised or irrelevant: the user-facing views (`MatRef`), the
+//! prediction's Φ P Φᵀ (n_dyn ≤ 9 rows) and the tests' independent references.
+
+/// x ← x − a·y (elementwise; vectorises bit-exactly).
+#[inline(always)]
+pub(crate) fn axpy_sub(x: &mut [f64], a: f64, y: &[f64]) {
+    for (xi, yi) in x.iter_mut().zip(y) {
+        *xi -= a * yi;
+    }
+}
+
+/// x ← x + a·y (elementwise; vectorises bit-exactly).
+#[inline(always)]
+pub(crate) fn axpy_add(x: &mut [f64], a: f64, y: &[f64]) {
+    for (xi, yi) in x.iter_mut().zip(y) {
+        *xi += a * yi;
+    }
+}
+
+/// Sequential dot product Σ x_i y_i (left to right).
+#[inline(always)]
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for (a, b) in x.iter().zip(y) {
+        s += a * b;
+    }
+    s
+}
+
+/// Whether every value is finite (a branch-free fold, vectorised).
+#[inline(always)]
+pub(crate) fn all_finite(x: &[f64]) -> bool {
+    x.iter().fold(true, |ok, v| ok & v.is_finite())
+}
+
+/// dst[r] = init[r] + Σ_k coef_k · src[r + col_k · ld] for r < `rows` (k ascending; `init` absent = 0): a
+/// combination of a few columns (the nonzeros of one sparse row), 4 rows at a time in registers.
+///
+/// Panics if an index would fall outside a slice (an internal invariant, checked once per call).
+#[inline(always)]
+pub(crate) fn combine_columns(
+    dst: &mut [f64],
+    init: Option<&[f64]>,
+    src: &[f64],
+    ld: usize,
+    rows: usize,
+    cols: &[usize],
+    coefs: &[f64],
+) {
+    let dst = &mut dst[..rows];
+    let nk = cols.len().min(coefs.len());
+    let (cols, coefs) = (&cols[..nk], &coefs[..nk]);
+    if let Some(init) = init {
+        assert!(init.len() >= rows, "combine_columns: init too short");
+    }
+    if rows == 0 {
+        return;
+    }
+    for &c in cols {
+        assert!(c * ld + rows <= src.len(), "combine_columns: source column out of bounds");
+    }
+    let sp = src.as_ptr();
+    let mut r = 0;
+    while r < rows {
+        let w = (rows - r).min(4);
+        let mut acc = [0.0f64; 4];
+        if let Some(init) = init {
+            acc[..w].copy_from_slice(&init[r..r + w]);
+        }
+        if w == 4 {
+            for (&c, &h) in cols.iter().zip(coefs) {
+                // SAFETY: r + 3 < rows and c·ld + rows ≤ src.len() (asserted above).
+                let v = unsafe {
+                    [*sp.add(r + c * ld), *sp.add(r + 1 + c * ld), *sp.add(r + 2 + c * ld), *sp.add(r + 3 + c * ld)]
+                };
+                for s in 0..4 {
+                    acc[s] += h * v[s];
+                }
+            }
+        } else {
+            for (&c, &h) in cols.iter().zip(coefs) {
+                for (s, a) in acc.iter_mut().enumerate().take(w) {
+                    *a += h * src[r + s + c * ld];
+                }
+            }
+        }
+        dst[r..r + w].copy_from_slice(&acc[..w]);
+        r += w;
+    }
+}
+
+/// Column width of the register blocks of [`gemm_nt`] and of the panels of the factorisations.
+const NB: usize = 4;
+
+/// D[dr + i, dc + t] += α Σ_{k ∈ ks} X[xr + i, k] · Y(yr + t, k) for i < `rows`, t < `cols`, where X is
+/// column-major (stride `ldx`) and Y(c, k) = `y[c * ycs + k * yks]` (Y = a column-major matrix: `ycs = 1`,
+/// `yks = ld`; Y = its transpose: `ycs = ld`, `yks = 1`).
+///
+/// Register blocks of 8 (then 4, then 1) rows × 4 columns accumulate Σ_k in order (k ascending), then add
+/// α·Σ to D: per k, one or two vector loads of X and four broadcasts of Y for up to 32 multiply-adds. Every
+/// entry is computed with the same order of operations whichever block it falls in.
+///
+/// Panics if an index would fall outside a slice (an internal invariant, checked once per call).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn gemm_nt(
+    d: &mut [f64],
+    ldd: usize,
+    (dr, dc): (usize, usize),
+    x: &[f64],
+    ldx: usize,
+    xr: usize,
+    y: &[f64],
+    (ycs, yks): (usize, usize),
+    yr: usize,
+    (rows, cols): (usize, usize),
+    ks: core::ops::Range<usize>,
+    alpha: f64,
+) {
+    if ks.is_empty() || rows == 0 || cols == 0 {
+        return;
+    }
+    let (k0, nk) = (ks.start, ks.end - ks.start);
+    // The largest index each operand is read or written at.
+    assert!(dr + rows - 1 + (dc + cols - 1) * ldd < d.len(), "gemm_nt: D out of bounds");
+    assert!(xr + rows - 1 + (ks.end - 1) * ldx < x.len(), "gemm_nt: X out of bounds");
+    assert!((yr + cols - 1) * ycs + (ks.end - 1) * yks < y.len(), "gemm_nt: Y out of bounds");
+    let (dp, xp, yp) = (d.as_mut_ptr(), x.as_ptr(), y.as_ptr());
+    let mut c = 0;
+    while c < cols {
+        let full = cols - c >= NB;
+        let mut r = 0;
+        // SAFETY (all calls below): the block starts at row r < rows, column c < cols, and spans at most the
+        // rows and columns left (r + R ≤ rows, c + C ≤ cols) and the k range: every index it forms is at most
+        // the maximum asserted above.
+        macro_rules! run {
+            ($rr:literal) => {
+                unsafe {
+                    let dpb = dp.add(dr + r + (dc + c) * ldd);
+                    let xpb = xp.add(xr + r + k0 * ldx);
+                    let ypb = yp.add((yr + c) * ycs + k0 * yks);
+                    if full {
+                        block::<$rr, NB>(dpb, ldd, xpb, ldx, ypb, ycs, yks, nk, alpha);
+                    } else {
+                        for t in 0..cols - c {
+                            block::<$rr, 1>(dpb.add(t * ldd), ldd, xpb, ldx, ypb.add(t * ycs), ycs, yks, nk, alpha);
+                        }
+                    }
+                }
+            };
+        }
+        while r + 8 <= rows {
+            run!(8);
+            r += 8;
+        }
+        if r + 4 <= rows {
+            run!(4);
+            r += 4;
+        }
+        while r < rows {
+            run!(1);
+            r += 1;
+        }
+        c += NB;
+    }
+}
+
+/// One R × C register block of [`gemm_nt`]: D[s, t] += α Σ_{k < nk} X[s, k] Y(t, k), pointers at the block's
+/// first entries.
+///
+/// # Safety
+/// Every `d[s + t·ldd]`, `x[s + k·ldx]` and `y[t·ycs + k·yks]` for s < R, t < C, k < nk must be in bounds
+/// of one allocation, and D must not overlap X or Y.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn block<const R: usize, const C: usize>(
+    d: *mut f64,
+    ldd: usize,
+    x: *const f64,
+    ldx: usize,
+    y: *const f64,
+    ycs: usize,
+    yks: usize,
+    nk: usize,
+    alpha: f64,
+) {
+    let mut acc = [[0.0f64; R]; C];
+    for k in 0..nk {
+        let mut xs = [0.0f64; R];
+        for (s, v) in xs.iter_mut().enumerate() {
+            *v = unsafe { *x.add(s + k * ldx) };
+        }
+        for (t, at) in acc.iter_mut().enumerate() {
+            let yt = unsafe { *y.add(t * ycs + k * yks) };
+            for s in 0..R {
+                at[s] += xs[s] * yt;
+            }
+        }
+    }
+    for (t, at) in acc.iter().enumerate() {
+        for (s, &a) in at.iter().enumerate() {
+            unsafe { *d.add(s + t * ldd) += alpha * a };
+        }
+    }
+}
+
+/// Cholesky factorisation A = L Lᵀ of the leading n × n block, in place, left-looking by panels of 4
+/// columns: the panel is reduced by the finished columns with [`gemm_nt`], then factorised column by
+/// column. Reads and overwrites the lower triangle only.
+///
+/// Returns `Err(j)` for the first pivot that is not > 0 or not finite (NaN included).
+#[inline(always)]
+pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize) -> Result<(), usize> {
+    let mut jb = 0;
+    while jb < n {
+        let w = NB.min(n - jb);
+        let (done, rest) = a.split_at_mut(jb * ld);
+        // A[jb.., jb..jb+w] −= L[jb.., ..jb] L[jb..jb+w, ..jb]ᵀ.
+        gemm_nt(rest, ld, (jb, 0), done, ld, jb, done, (1, ld), jb, (n - jb, w), 0..jb, -1.0);
+        for t in 0..w {
+            let j = jb + t;
+            let (panel_done, panel_rest) = rest.split_at_mut(t * ld);
+            let colj = &mut panel_rest[j..n];
+            for s in 0..t {
+                let ljs = panel_done[s * ld + j];
+                axpy_sub(colj, ljs, &panel_done[s * ld + j..s * ld + n]);
+            }
+            let d = colj[0];
+            if !(d > 0.0) || !d.is_finite() {
+                return Err(j);
+            }
+            let sq = d.sqrt();
+            colj[0] = sq;
+            for v in &mut colj[1..] {
+                *v /= sq;
+            }
+        }
+        jb += w;
+    }
+    Ok(())
+}
+
+/// Solves L x = b in place (forward substitution by columns), L the lower factor in `l`.
+#[inline(always)]
+pub(crate) fn solve_lower(l: &[f64], ld: usize, n: usize, b: &mut [f64]) {
+    for k in 0..n {
+        let col = &l[k * ld..k * ld + n];
+        let bk = b[k] / col[k];
+        b[k] = bk;
+        if bk != 0.0 {
+            axpy_sub(&mut b[k + 1..n], bk, &col[k + 1..n]);
+        }
+    }
+}
+
+/// Solves Lᵀ x = b in place (backward substitution, sequential dot products).
+#[inline(always)]
+pub(crate) fn solve_lower_transpose(l: &[f64], ld: usize, n: usize, b: &mut [f64]) {
+    for k in (0..n).rev() {
+        let col = &l[k * ld..k * ld + n];
+        let s = dot(&col[k + 1..n], &b[k + 1..n]);
+        b[k] = (b[k] - s) / col[k];
+    }
+}
+
+/// X ← X L⁻ᵀ for X of m columns (stride `ldx`): column k becomes (X_k − Σ_{j<k} L_kj X_j) / L_kk, by panels
+/// of 4 columns (the finished columns enter through [`gemm_nt`]). Only rows `0..rows_of(k)` of column k are
+/// computed: `rows_of` (non-decreasing) bounds the nonzero rows, e.g. `|_| rows` for a full X or `k + 1` for
+/// X = I (whose rows below that stay as they are, zero).
+#[inline(always)]
+pub(crate) fn right_solve_lower_transpose(
+    l: &[f64],
+    ldl: usize,
+    m: usize,
+    x: &mut [f64],
+    ldx: usize,
+    rows_of: impl Fn(usize) -> usize,
+) {
+    let mut kb = 0;
+    while kb < m {
+        let w = NB.min(m - kb);
+        let (done, rest) = x.split_at_mut(kb * ldx);
+        if kb > 0 {
+            // X[:, kb..kb+w] −= X[:, ..kb] L[kb..kb+w, ..kb]ᵀ over the rows the finished columns can fill.
+            let rows = rows_of(kb - 1);
+            gemm_nt(rest, ldx, (0, 0), done, ldx, 0, l, (1, ldl), kb, (rows, w), 0..kb, -1.0);
+        }
+        for t in 0..w {
+            let k = kb + t;
+            let (pd, pr) = rest.split_at_mut(t * ldx);
+            let xk = &mut pr[..rows_of(k)];
+            for s in 0..t {
+                let lks = l[k + (kb + s) * ldl];
+                let rs = rows_of(kb + s);
+                if lks != 0.0 {
+                    axpy_sub(&mut xk[..rs], lks, &pd[s * ldx..s * ldx + rs]);
+                }
+            }
+            let dkk = l[k + k * ldl];
+            for v in xk.iter_mut() {
+                *v /= dkk;
+            }
+        }
+        kb += w;
+    }
+}
+
+/// X ← X L⁻¹ for X of `rows` × m (stride `ldx`): from the last panel of 4 columns down,
+/// X_j ← (X_j − Σ_{k>j} L_kj X_k) / L_jj.
+#[inline(always)]
+pub(crate) fn right_solve_lower(l: &[f64], ldl: usize, m: usize, x: &mut [f64], ldx: usize, rows: usize) {
+    let mut end = m;
+    while end > 0 {
+        let w = NB.min(end);
+        let jb = end - w;
+        let (head, tail) = x.split_at_mut(end * ldx);
+        // X[:, jb..end] −= X[:, end..m] · L[end..m, jb..end]  (Y(t, k) = L[k, jb + t]).
+        gemm_nt(head, ldx, (0, jb), tail, ldx, 0, &l[end..], (ldl, 1), jb, (rows, w), 0..m - end, -1.0);
+        for t in (0..w).rev() {
+            let j = jb + t;
+            let (pd, pr) = head.split_at_mut((j + 1) * ldx);
+            let xj = &mut pd[j * ldx..j * ldx + rows];
+            for s in (t + 1)..w {
+                let k = jb + s;
+                let lkj = l[k + j * ldl];
+                if lkj != 0.0 {
+                    let off = (k - j - 1) * ldx;
+                    axpy_sub(xj, lkj, &pr[off..off + rows]);
+                }
+            }
+            let d = l[j + j * ldl];
+            for v in xj.iter_mut() {
+                *v /= d;
+            }
+        }
+        end = jb;
+    }
+}
+
+/// diag(S⁻¹)_i = Σ_k (L⁻ᵀ)²_ik for S = L Lᵀ: T = L⁻ᵀ (upper triangular) from the identity by
+/// [`right_solve_lower_transpose`] restricted to the nonzero rows, in `t` (n × n, stride `ldt`), then its
+/// row sums of squares into `out`.
+#[inline(always)]
+pub(crate) fn inverse_diagonal(l: &[f64], ld: usize, n: usize, t: &mut [f64], ldt: usize, out: &mut [f64]) {
+    for j in 0..n {
+        let c = &mut t[j * ldt..j * ldt + n];
+        c.fill(0.0);
+        c[j] = 1.0;
+    }
+    right_solve_lower_transpose(l, ld, n, t, ldt, |k| k + 1);
+    let out = &mut out[..n];
+    out.fill(0.0);
+    for k in 0..n {
+        let c = &t[k * ldt..k * ldt + k + 1];
+        for (o, v) in out.iter_mut().zip(c) {
+            *o += v * v;
+        }
+    }
+}
+
+/// Lower triangle of D = P − Y Yᵀ (n × n, stride `ldd`), Y of n × m (stride `ldy`), P (stride `ldp`), by
+/// panels of 4 columns with [`gemm_nt`]. Entries above the diagonal inside a panel's diagonal block are
+/// written too; the rest of the upper triangle is not.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn sub_syrk_lower(
+    d: &mut [f64],
+    ldd: usize,
+    p: &[f64],
+    ldp: usize,
+    y: &[f64],
+    ldy: usize,
+    n: usize,
+    m: usize,
+) {
+    let mut cb = 0;
+    while cb < n {
+        let w = NB.min(n - cb);
+        for j in cb..cb + w {
+            d[j * ldd + cb..j * ldd + n].copy_from_slice(&p[j * ldp + cb..j * ldp + n]);
+        }
+        gemm_nt(d, ldd, (cb, cb), y, ldy, cb, y, (1, ldy), cb, (n - cb, w), 0..m, -1.0);
+        cb += w;
+    }
+}
+
+/// Copies the strictly lower triangle of the leading n × n block onto the upper one (exact symmetry).
+#[inline(always)]
+pub(crate) fn mirror_lower(a: &mut [f64], ld: usize, n: usize) {
+    for j in 0..n {
+        for i in (j + 1)..n {
+            a[j + i * ld] = a[i + j * ld];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd(n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        let mut g = vec![0.0; n * n];
+        for v in g.iter_mut() {
+            s = s.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            *v = ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5;
+        }
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                a[i + j * n] =
+                    (0..n).map(|k| g[i + k * n] * g[j + k * n]).sum::<f64>() + if i == j { 0.5 } else { 0.0 };
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn cholesky_and_solves_reconstruct() {
+        let n = 7;
+        let a = spd(n, 3);
+        let mut l = a.clone();
+        cholesky_lower(&mut l, n, n).unwrap();
+        // L Lᵀ = A on the lower triangle.
+        for i in 0..n {
+            for j in 0..=i {
+                let s: f64 = (0..=j).map(|k| l[i + k * n] * l[j + k * n]).sum();
+                assert!((s - a[i + j * n]).abs() < 1e-13, "({i},{j})");
+            }
+        }
+        // L x = b, Lᵀ y = x ⇒ A y = b.
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+        let mut y = b.clone();
+        solve_lower(&l, n, n, &mut y);
+        solve_lower_transpose(&l, n, n, &mut y);
+        for i in 0..n {
+            let s: f64 = (0..n).map(|k| a[i + k * n] * y[k]).sum();
+            assert!((s - b[i]).abs() < 1e-12);
+        }
+        // Right solves: X L⁻ᵀ L⁻¹ = X A⁻¹ ⇒ (X A⁻¹) A = X.
+        let rows = 5;
+        let x0: Vec<f64> = (0..rows * n).map(|i| (i as f64 * 0.31).cos()).collect();
+        let mut x = x0.clone();
+        right_solve_lower_transpose(&l, n, n, &mut x, rows, |_| rows);
+        right_solve_lower(&l, n, n, &mut x, rows, rows);
+        for r in 0..rows {
+            for c in 0..n {
+                let s: f64 = (0..n).map(|k| x[r + k * rows] * a[k + c * n]).sum();
+                assert!((s - x0[r + c * rows]).abs() < 1e-11);
+            }
+        }
+        // diag(A⁻¹) from the columns of A⁻¹ = (solve with e_i).
+        let mut diag = vec![0.0; n];
+        let mut scratch = vec![0.0; n * n];
+        inverse_diagonal(&l, n, n, &mut scratch, n, &mut diag);
+        for i in 0..n {
+            let mut e = vec![0.0; n];
+            e[i] = 1.0;
+            solve_lower(&l, n, n, &mut e);
+            solve_lower_transpose(&l, n, n, &mut e);
+            assert!((diag[i] - e[i]).abs() < 1e-12 * e[i].abs());
+        }
+    }
+
+    #[test]
+    fn cholesky_rejects_indefinite_and_nan() {
+        let mut a = vec![1.0, 2.0, 2.0, 1.0];
+        assert_eq!(cholesky_lower(&mut a, 2, 2), Err(1));
+        let mut a = vec![f64::NAN, 0.0, 0.0, 1.0];
+        assert_eq!(cholesky_lower(&mut a, 2, 2), Err(0));
+    }
+}
