@@ -13,6 +13,38 @@
 //!
 //! Steady-state updates do not allocate: the window ring buffer, the DWT plan and all scratch space are
 //! allocated in [`SlidingEstimator::new`] (checked by `tests/no_alloc.rs` with a counting allocator).
+//!
+//! ## Cost of one update
+//!
+//! The result is that of "forward DWT of the window, thresholds, inverse DWT, newest sample", but computed as:
+//!
+//! * forward: [`SlidingDwt`] reads every coefficient whose inputs lie inside the window from undecimated
+//!   streams extended by one value per band and level per sample, and computes from the window only the few
+//!   near its edges (rbio3.5, τ = 64, 4 levels, periodization: 30 of 120 outputs); bit-identical to
+//!   [`Dwt::forward`];
+//! * thresholds: [`shrink`] as before (the MAD medians need every detail coefficient), the median by selection;
+//! * inverse: only the newest sample (or the linear extrapolation), a fixed sparse linear form of the
+//!   thresholded coefficients ([`PointSynthesis`], 20 terms in that configuration) instead of the full inverse.
+//!
+//! [`SlidingEstimator::push_full_inverse`] keeps the full computation; `tests/fast_estimate.rs` checks the two
+//! agree to 1e-12 × (1 + max|x|) for every wavelet, boundary mode, window mode, rule, τ ∈ {4 … 64} and depth
+//! (observed: ≤ 5e-14), and the threshold summaries bit for bit.
+//!
+//! Instructions per update (valgrind callgrind, inclusive cost of `push` averaged over 10 000 updates of
+//! `examples/push_count.rs`; before = the full forward + inverse of commit 13235af):
+//!
+//! | configuration                                              | τ = 4 | 8     | 16     | 32     | 64     |
+//! |------------------------------------------------------------|-------|-------|--------|--------|--------|
+//! | default (rbio3.5, 4 levels, periodization, level-dep. soft), paper, before | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
+//! | same, after                                                | 3 853 | 4 780 | 6 291  | 8 312  | 11 045 |
+//! | paper rule (bior3.5, 1 level, periodization, hard), before | 2 304 | 3 831 | 6 533  | 11 274 | 19 962 |
+//! | same, after                                                | 1 481 | 2 121 | 2 715  | 3 213  | 4 215  |
+//! | default but symmetric boundary, before                     | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
+//! | same, after                                                | 14 419 | 14 857 | 17 609 | 19 538 | 22 231 |
+//!
+//! The causal/hold form costs the same as the paper form (± 10 instructions). What remains at τ = 64 in the
+//! default configuration: the edge coefficients (≈ 35 %), the MAD medians (≈ 20 %), the stream updates
+//! (≈ 10 %), the extension under the edges (≈ 8 %), the thresholds (≈ 7 %).
 
 use crate::error::WaveletError;
 use crate::mode::Mode;
@@ -231,9 +263,8 @@ impl SlidingEstimator {
     fn analyse_window(&mut self, from_streams: bool) -> bool {
         // When full, `head` points at the oldest sample. The lengths match by construction, so this cannot fail.
         let window = &self.ring[self.head..self.head + self.window];
-        if from_streams {
-            self.sliding.forward(window, &mut self.plan);
-        } else if self.plan.forward(window).is_err() {
+        let done = if from_streams { self.sliding.forward(window, &mut self.plan) } else { self.plan.forward(window) };
+        if done.is_err() {
             return false;
         }
         self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));

@@ -134,4 +134,18 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn default_configuration_reads_few_coefficients() {
+        // rbio3.5, τ = 64, 4 levels, periodization: rec_hi has 4 non-zero taps, 2 of each output parity, so
+        // the newest sample reads 2 coefficients of cD1; through rec_lo's 10 taps the support widens level by
+        // level (4 of cD2, 6 of cD3) until it covers whole bands (all 4 of cD4 and cA4): 20 products instead of
+        // the ≈ 2·64·12 of a full inverse.
+        let plan = Dwt::new(Wavelet::new("rbio3.5").unwrap(), Mode::Periodization, 64, 4).unwrap();
+        let point = PointSynthesis::new(&plan, &[(63, 1.0)]);
+        let per_band: Vec<usize> =
+            std::iter::once(point.approx.len()).chain(point.details.iter().rev().map(Vec::len)).collect();
+        assert_eq!(per_band, [4, 4, 6, 4, 2]);
+        assert_eq!(point.terms(), 20);
+    }
 }

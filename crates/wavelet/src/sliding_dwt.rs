@@ -24,6 +24,7 @@
 use std::ops::Range;
 
 use crate::dwt::{dot_reversed, dwt_len, extend_range, extended_len, support};
+use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
 
@@ -219,10 +220,29 @@ impl SlidingDwt {
     }
 
     /// Decompose `window` — the last `plan.signal_len()` samples given to [`SlidingDwt::push`], oldest first —
-    /// into `plan`'s coefficient arrays, exactly as `plan.forward(window)` would.
-    pub fn forward(&mut self, window: &[f64], plan: &mut Dwt) {
+    /// into `plan`'s coefficient arrays, exactly as `plan.forward(window)` would. `plan` must be the plan given
+    /// to [`SlidingDwt::new`] (or a clone): a plan of another shape is refused, one of another wavelet or mode
+    /// would get wrong coefficients.
+    pub fn forward(&mut self, window: &[f64], plan: &mut Dwt) -> Result<(), WaveletError> {
         if window.len() != self.window {
-            return;
+            return Err(WaveletError::LengthMismatch {
+                what: "sliding DWT window",
+                expected: self.window,
+                got: window.len(),
+            });
+        }
+        if plan.signal_len() != self.window || plan.levels() != self.levels.len() {
+            return Err(WaveletError::LengthMismatch {
+                what: "sliding DWT plan levels",
+                expected: self.levels.len(),
+                got: plan.levels(),
+            });
+        }
+        for (li, level) in self.levels.iter().enumerate() {
+            let got = plan.detail(li + 1).map_or(0, <[f64]>::len);
+            if got != level.k_len {
+                return Err(WaveletError::LengthMismatch { what: "sliding DWT plan band", expected: level.k_len, got });
+            }
         }
         let f = self.f;
         let s = self.t.wrapping_sub(self.window - 1);
@@ -250,7 +270,7 @@ impl SlidingDwt {
             extend_range(&input[..level.n_in], f, self.mode, ext, (2 * right).min(n_ext).max(head)..n_ext);
             let ext = &*ext;
             let (approx, bands) = (&mut level.approx, &level.bands);
-            let Some(detail) = plan.detail_mut(li + 1) else { return };
+            let Some(detail) = plan.detail_mut(li + 1) else { continue };
             for (band, inner, out) in [(&bands[0], int_a, &mut approx[..]), (&bands[1], int_d, detail)] {
                 let (h, w_range) = (&band.h[band.taps.clone()], f - band.taps.end..f - band.taps.start);
                 let from_window = |k: usize| dot_reversed(h, &ext[2 * k..2 * k + f][w_range.clone()]);
@@ -272,6 +292,7 @@ impl SlidingDwt {
         if let Some(last) = self.levels.last() {
             plan.approx_mut().copy_from_slice(&last.approx);
         }
+        Ok(())
     }
 }
 
@@ -289,12 +310,13 @@ mod tests {
                     let mut plan = Dwt::new(w.clone(), mode, n, levels).unwrap();
                     let mut reference = plan.clone();
                     let mut sliding = SlidingDwt::new(&plan);
+                    assert!(sliding.forward(&[0.0; 3], &mut plan).is_err());
                     let x: Vec<f64> = (0..n + 40).map(|i| ((i * 7919 + n) % 101) as f64 / 7.0 - 6.0).collect();
                     for (t, &v) in x.iter().enumerate() {
                         sliding.push(v);
                         if t + 1 >= n {
                             let window = &x[t + 1 - n..=t];
-                            sliding.forward(window, &mut plan);
+                            sliding.forward(window, &mut plan).unwrap();
                             reference.forward(window).unwrap();
                             assert_eq!(plan.coefficients(), reference.coefficients(), "{name} {mode} n={n} L={levels}");
                         }
