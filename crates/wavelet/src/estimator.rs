@@ -22,7 +22,7 @@
 //!   streams extended by one value per band and level per sample, and computes from the window only the few
 //!   near its edges (rbio3.5, τ = 64, 4 levels, periodization: 30 of 120 outputs); bit-identical to
 //!   [`Dwt::forward`];
-//! * thresholds: [`shrink`] as before (the MAD medians need every detail coefficient), the median by selection;
+//! * thresholds: [`shrink`] as before (the MAD medians need every detail coefficient; selection, not sorting);
 //! * inverse: only the newest sample (or the linear extrapolation), a fixed sparse linear form of the
 //!   thresholded coefficients ([`PointSynthesis`], 20 terms in that configuration) instead of the full inverse.
 //!
@@ -33,18 +33,19 @@
 //! Instructions per update (valgrind callgrind, inclusive cost of `push` averaged over 10 000 updates of
 //! `examples/push_count.rs`; before = the full forward + inverse of commit 13235af):
 //!
-//! | configuration                                              | τ = 4 | 8     | 16     | 32     | 64     |
-//! |------------------------------------------------------------|-------|-------|--------|--------|--------|
-//! | default (rbio3.5, 4 levels, periodization, level-dep. soft), paper, before | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
-//! | same, after                                                | 3 853 | 4 780 | 6 291  | 8 312  | 11 045 |
-//! | paper rule (bior3.5, 1 level, periodization, hard), before | 2 304 | 3 831 | 6 533  | 11 274 | 19 962 |
-//! | same, after                                                | 1 481 | 2 121 | 2 715  | 3 213  | 4 215  |
-//! | default but symmetric boundary, before                     | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
-//! | same, after                                                | 14 419 | 14 857 | 17 609 | 19 538 | 22 231 |
+//! | configuration                                                  | τ = 4  | 8      | 16     | 32     | 64     |
+//! |----------------------------------------------------------------|--------|--------|--------|--------|--------|
+//! | default (rbio3.5, 4 levels, periodization, level-dep. soft), before | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
+//! | same, after                                                    | 4 202  | 5 088  | 6 657  | 9 170  | 12 428 |
+//! | paper rule (bior3.5, 1 level, periodization, hard), before     | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
+//! | same, after                                                    | 1 584  | 2 198  | 2 892  | 3 842  | 4 901  |
+//! | default but symmetric boundary, before                         | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
+//! | same, after                                                    | 14 544 | 15 101 | 18 600 | 21 138 | 24 306 |
 //!
-//! The causal/hold form costs the same as the paper form (± 10 instructions). What remains at τ = 64 in the
-//! default configuration: the edge coefficients (≈ 35 %), the MAD medians (≈ 20 %), the stream updates
-//! (≈ 10 %), the extension under the edges (≈ 8 %), the thresholds (≈ 7 %).
+//! The causal/hold form costs the same as the paper form (± 10 instructions). Simulated branch mispredictions
+//! per update (`--branch-sim=yes`), default configuration, τ = 64: 222 before, 103 after. What remains there:
+//! the coefficients near the window's edges (≈ 43 %), the MAD medians (≈ 23 %), the rest of the thresholding
+//! (≈ 12 %), the stream updates (≈ 8 %), the extension under the edges (≈ 7 %), the newest-sample form (3 %).
 
 use crate::error::WaveletError;
 use crate::mode::Mode;

@@ -119,62 +119,25 @@ pub fn threshold(d: &mut [f64], lambda: f64, kind: ThresholdKind) {
 /// Median of `|d|`, computed in `scratch` (at least `d.len()` long); NumPy's convention for even counts
 /// (mean of the two middle values). Returns 0 for an empty slice. Never allocates.
 ///
-/// Selection, not sorting: Hoare's FIND (Wirth, *Algorithms + Data Structures = Programs*, 1976, §2.3.4) on
-/// plain `<` comparisons, O(n) on average; with a NaN present (no total order under `<`) the standard library's
-/// `select_nth_unstable_by(total_cmp)` is used instead. Both return the same order statistics.
+/// Selection, not sorting (`select_nth_unstable_by`, O(n)). A hand-written Hoare FIND on `<` was tried: 20 %
+/// fewer instructions but twice the branch mispredictions on random data (valgrind `--branch-sim`), so slower.
 pub fn median_abs(d: &[f64], scratch: &mut [f64]) -> f64 {
     let n = d.len();
     if n == 0 || scratch.len() < n {
         return 0.0;
     }
     let s = &mut scratch[..n];
-    let mut nan = false;
     for (o, v) in s.iter_mut().zip(d) {
         *o = v.abs();
-        nan |= o.is_nan();
     }
     let mid = n / 2;
-    let upper = if nan { *s.select_nth_unstable_by(mid, f64::total_cmp).1 } else { select_in_place(s, mid) };
+    let (_, upper, _) = s.select_nth_unstable_by(mid, f64::total_cmp);
+    let upper = *upper;
     if n % 2 == 1 {
         return upper;
     }
     let lower = s[..mid].iter().copied().fold(f64::NEG_INFINITY, f64::max);
     0.5 * (lower + upper)
-}
-
-/// The `k`-th smallest of `a` (NaN-free, `k < a.len()`), leaving `a[..k] ≤ a[k] ≤ a[k+1..]` (Hoare's FIND).
-fn select_in_place(a: &mut [f64], k: usize) -> f64 {
-    let (mut lo, mut hi) = (0usize, a.len() - 1);
-    while lo < hi {
-        let pivot = a[k];
-        let (mut i, mut j) = (lo, hi);
-        loop {
-            while a[i] < pivot {
-                i += 1;
-            }
-            while pivot < a[j] {
-                j -= 1;
-            }
-            if i <= j {
-                a.swap(i, j);
-                i += 1;
-                if j == 0 {
-                    break;
-                }
-                j -= 1;
-            }
-            if i > j {
-                break;
-            }
-        }
-        if j < k {
-            lo = i;
-        }
-        if k < i {
-            hi = j;
-        }
-    }
-    a[k]
 }
 
 /// `σ̂ = median(|d|)/0.6745` (allocates a scratch copy; see [`median_abs`] for the allocation-free form).
