@@ -167,6 +167,17 @@ pub struct MultipathConfig {
     /// - `cmc`: phase as `fixed`; code from the DD code-minus-carrier series (no filter state in it, so it also
     ///   works while the ambiguities are float), minus its recent mean.
     pub residuals: String,
+    /// Wavelet code weighting (in the spirit of Satirapod, Wang & Rizos' wavelet-based stochastic modelling):
+    /// every code DD's float residual series goes through the same wavelet estimator, and the low-frequency
+    /// part m̂ it keeps (persistent code multipath), beyond twice what white noise leaks through, inflates that
+    /// DD's variance by τ·(m̂² − 4σ²_m̂)₊/r̄² at the next epoch: r̄ = (n − 3)/n is the mean redundancy of the n
+    /// code DDs (the share of a one-satellite bias the residuals show), τ the window (an error correlated over
+    /// the window averages down like one sample per window: equivalent white-noise variance σ²·2T/Δt,
+    /// T = τΔt/2). Unlike a residual correction, which a least-squares fit cannot follow (the residual is
+    /// orthogonal to the fitted model), the weight takes a biased code out of the float ambiguities before any
+    /// fix. Default on with the wavelet method; S1 (3 seeds): first fix 397–458 → 334–351 s, baseline-length
+    /// RMS ×0.58, no wrong fix; S0 and UPC unchanged (within 1 %).
+    pub code_weighting: bool,
 }
 
 impl Default for MultipathConfig {
@@ -180,6 +191,7 @@ impl Default for MultipathConfig {
             threshold: "level-dependent-soft".into(),
             window: "paper".into(),
             residuals: "fixed".into(),
+            code_weighting: true,
         }
     }
 }
@@ -341,8 +353,8 @@ impl Config {
             v.push((
                 "wavelet".to_string(),
                 format!(
-                    "{} tau={} levels={} boundary={} threshold={} window={} residuals={}",
-                    m.wavelet, m.tau, m.levels, m.boundary, m.threshold, m.window, m.residuals
+                    "{} tau={} levels={} boundary={} threshold={} window={} residuals={} code-weighting={}",
+                    m.wavelet, m.tau, m.levels, m.boundary, m.threshold, m.window, m.residuals, m.code_weighting
                 ),
             ));
         }

@@ -54,6 +54,11 @@ const MAX_PHASE_INNOVATION_M: f64 = 5.0;
 /// A code innovation larger than this is rejected as an outlier, m (RTKLIB `maxinno` is 30 m).
 const MAX_CODE_INNOVATION_M: f64 = 30.0;
 
+/// WAV code weighting: the multiple k of the estimate's white-noise standard deviation below which m̂ is noise
+/// (≈ 95 % for a Gaussian m̂). S1 (3 seeds): k = 2 gives no wrong fix and leaves S0 at Standard's error; k = 3
+/// let enough of the bias through for wrong fixes in 2 seeds (6 and 2 epochs).
+const CODE_WEIGHTING_GATE_SIGMA: f64 = 2.0;
+
 /// `fix_reason` of a validated fix still waiting for `confirm_epochs` consecutive consistent epochs.
 const UNCONFIRMED: &str = "validated fix not yet confirmed";
 
@@ -200,6 +205,10 @@ pub struct Engine {
     last_time: Option<GpsTime>,
     multipath: Option<MultipathCorrector>,
     corrections_m: Vec<f64>,
+    /// WAV code weighting (`multipath.code_weighting`): the code DDs' float residual series.
+    code_weighting: Option<MultipathCorrector>,
+    /// Variance added to each DD observable of the epoch, m² (index as `dd.obs`).
+    inflation_m2: Vec<f64>,
     confirmation: FixConfirmation,
     solution: EpochSolution,
 }
@@ -248,6 +257,12 @@ impl Engine {
                 Some(MultipathCorrector::new(&cfg.multipath).map_err(|e| EngineError::Wavelet(e.to_string()))?)
             }
         };
+        let code_weighting = match (cfg.multipath.method, cfg.multipath.code_weighting) {
+            (MultipathMethod::Wavelet, true) => {
+                Some(MultipathCorrector::new(&cfg.multipath).map_err(|e| EngineError::Wavelet(e.to_string()))?)
+            }
+            _ => None,
+        };
         let spp = SppSolver::new(SppConfig { elevation_mask_rad: 10f64.to_radians(), ..SppConfig::default() });
         Ok(Engine {
             cfg,
@@ -269,6 +284,8 @@ impl Engine {
             last_time: None,
             multipath,
             corrections_m: Vec::with_capacity(MAX_MEASUREMENTS),
+            code_weighting,
+            inflation_m2: Vec::with_capacity(MAX_MEASUREMENTS),
             confirmation: FixConfirmation::with_capacity(MAX_AMBIGUITIES),
             solution: EpochSolution::empty(GpsTime::EPOCH, EpochOutcome::NoSpp),
         })
@@ -393,6 +410,7 @@ impl Engine {
         // 5. Float update (with the snapshot WAV needs).
         self.corrections_m.clear();
         self.corrections_m.resize(self.dd.obs.len(), 0.0);
+        self.code_weights();
         let snapshot = self.snapshot.get_or_insert_with(|| state.clone());
         snapshot.clone_from(&state);
         // "cmc": code from the code-minus-carrier series, phase as "fixed".
@@ -456,6 +474,7 @@ impl Engine {
                 self.record_residuals(true);
             }
         }
+        self.feed_code_weighting();
         let out = self.filter.last_update();
         self.solution.lom = out.lom;
         self.solution.lom_critical = out.lom_critical;
@@ -500,6 +519,48 @@ impl Engine {
             }
         }
         mp.end_epoch();
+    }
+
+    /// WAV code weighting, before the update: each code DD's variance inflation τ·(m̂² − k²σ²_m̂)₊/r̄², m², from
+    /// the estimate m̂ its float-residual series made at the previous epoch (`MultipathConfig::code_weighting`);
+    /// σ²_m̂ = r̄·R_ii/2^levels, the white residual noise through the approximation, k =
+    /// [`CODE_WEIGHTING_GATE_SIGMA`].
+    fn code_weights(&mut self) {
+        self.inflation_m2.clear();
+        self.inflation_m2.resize(self.dd.obs.len(), 0.0);
+        let Some(cw) = self.code_weighting.as_mut() else { return };
+        cw.begin_epoch(&self.dd);
+        let n_code = self.dd.obs.iter().filter(|o| o.kind == DdKind::Code).count();
+        if n_code <= 3 {
+            return;
+        }
+        let redundancy = (n_code - 3) as f64 / n_code as f64;
+        // A bias persistent over the window averages down like one sample per window, not per epoch: the
+        // equivalent white-noise variance of an error correlated over T is σ²·2T/Δt (T = τΔt/2, the band the
+        // estimator keeps), so the inflation is τ·(m̂/r̄)². Without the factor, S1 had wrong fixes (5 epochs).
+        let correlation = self.cfg.multipath.tau as f64;
+        let levels = self.cfg.multipath.levels as i32;
+        let gate = CODE_WEIGHTING_GATE_SIGMA;
+        for (i, o) in self.dd.obs.iter().enumerate() {
+            if o.kind == DdKind::Code {
+                let m = cw.held_correction(SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind });
+                // White residual noise leaks into m̂ through the approximation (≈ a 2^levels-sample mean):
+                // only the part of m̂² above k² times that variance counts as a persistent error.
+                let noise_m2 = self.dd.cov(i, i) * redundancy / 2f64.powi(levels);
+                let excess_m2 = (m * m - gate * gate * noise_m2).max(0.0);
+                self.inflation_m2[i] = correlation * excess_m2 / (redundancy * redundancy);
+            }
+        }
+    }
+
+    /// WAV code weighting, after the update: the code DDs' float residuals into their series.
+    fn feed_code_weighting(&mut self) {
+        let Some(cw) = self.code_weighting.as_mut() else { return };
+        for r in self.solution.residuals.iter().filter(|r| r.kind == DdKind::Code) {
+            let key = SeriesKey { sat: r.pair.sat, freq: r.pair.freq, kind: r.kind };
+            cw.push(key, r.pair.reference, r.corrected_residual_m, false);
+        }
+        cw.end_epoch();
     }
 
     /// Adds, re-initialises and removes single-difference ambiguities (step 4) and advances the lock counts.
@@ -588,6 +649,10 @@ impl Engine {
         for a in 0..m {
             for b in 0..m {
                 self.model.set_r(a, b, self.dd.cov(self.used_rows[a], self.used_rows[b]))?;
+            }
+            let extra = self.inflation_m2[self.used_rows[a]];
+            if extra > 0.0 {
+                self.model.set_r(a, a, self.dd.cov(self.used_rows[a], self.used_rows[a]) + extra)?;
             }
         }
         self.filter.update(state, &self.model)?;

@@ -120,8 +120,21 @@ pub struct WaveletArgs {
     pub window: Option<String>,
     /// Residuals feeding the wavelet series: fixed (against the fixed solution, correcting the next epoch) or
     /// float (the paper's literal step: float residuals correcting the same epoch).
-    #[arg(long, value_name = "fixed|float")]
+    #[arg(long, value_name = "fixed|float|cmc")]
     pub wav_residuals: Option<String>,
+    /// Wavelet code weighting: inflate each code DD's variance by its persistent (wavelet low-frequency)
+    /// float residual (`multipath.code_weighting`).
+    #[arg(long, value_name = "on|off")]
+    pub wav_code_weighting: Option<OnOff>,
+}
+
+/// `on` / `off` flag values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    /// Enabled.
+    On,
+    /// Disabled.
+    Off,
 }
 
 impl WaveletArgs {
@@ -147,6 +160,9 @@ impl WaveletArgs {
         }
         if let Some(r) = &self.wav_residuals {
             mp.residuals = r.clone();
+        }
+        if let Some(w) = self.wav_code_weighting {
+            mp.code_weighting = w == OnOff::On;
         }
     }
 }

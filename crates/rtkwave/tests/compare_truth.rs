@@ -10,9 +10,10 @@
 //! With the paper's literal settings (τ = 16, finest-level hard threshold, float residuals correcting the same
 //! epoch) WAV raised the truth error (UPC L1 3.13 → 14.9 cm, S0 8.0 → 37.8 cm): the low-frequency estimate traded
 //! off with the float ambiguities. With the defaults the null cases hold (ratios 0.99–1.00) and the injected slow
-//! multipath is lowered slightly (3.20 → 3.18 cm). S1 is not lowered (ratio 1.000): the correction starts only at
-//! the first fix, and S1's error is dominated by the float epochs before it; that test stays ignored with its
-//! figures. `wav_option_sweep` prints which options help and which do not.
+//! multipath is lowered slightly (3.20 → 3.18 cm). S1: the corrections alone do not lower it (ratio 1.000: they
+//! start at the first fix, and S1's error is the float epochs before it); the wavelet code weighting
+//! (`multipath.code_weighting`, default) does, 33.11 → 22.66 cm (ratio 0.684), first fix 458 → 351 s.
+//! `wav_option_sweep` prints which options help and which do not.
 
 mod compare_common;
 
@@ -130,12 +131,17 @@ fn injected_slow_multipath_wav_lowers_the_truth_error() {
 }
 
 #[test]
-#[ignore = "WAV does not lower the truth error on S1: 33.11 -> 33.11 cm, ratio 1.000 (defaults; corrections start at the first fix, 458 s)"]
 fn s1_wav_lowers_the_truth_error() {
     let Some(dir) = simulated("s1") else { return };
     let c = compare(with(sim_line(&dir, &scratch("s1-truth")), &[]), None);
     let (s, w) = report("S1 (reflector multipath)", &c);
     assert!(w < 0.99 * s, "WAV {w} vs Standard {s}");
+    // Issue #6: WAV fixes within 7 minutes (the rover moves at 400 s; Standard's first fix comes after it), and
+    // no fixed epoch is wrong.
+    let (ts, tw) = (c.summaries[0].ttff_s, c.summaries[1].ttff_s);
+    eprintln!("S1 first fix: Standard {ts:?} s, WAV {tw:?} s");
+    assert!(tw.is_some_and(|t| t <= 420.0), "WAV first fix {tw:?} s");
+    assert_eq!(c.summaries[1].wrong_fixes, Some(0), "WAV wrong fixes");
 }
 
 /// Not an assertion: prints WAV against Standard for a grid of options on the null and multipath data sets.
