@@ -8,7 +8,55 @@
 
 use crate::validate::{json_get, push, summary_of, Bar, Check};
 use crate::workspace_root;
+use serde_json::Value;
 use std::path::Path;
+
+/// Pooled DD residual RMS over the pairs of one observable in a summary's `pairs` (epoch-weighted), with the
+/// smallest and largest per-pair RMS, m.
+fn residual_levels(summary: &Value, observable: &str) -> Option<(f64, f64, f64)> {
+    let pairs = summary.get("pairs")?.as_array()?;
+    let (mut sum2, mut n, mut lo, mut hi) = (0.0, 0.0, f64::INFINITY, 0.0f64);
+    for p in pairs.iter().filter(|p| p.get("observable").and_then(Value::as_str) == Some(observable)) {
+        let (Some(rms), Some(epochs)) =
+            (p.get("rms_m").and_then(Value::as_f64), p.get("epochs").and_then(Value::as_f64))
+        else {
+            continue;
+        };
+        sum2 += rms * rms * epochs;
+        n += epochs;
+        lo = lo.min(rms);
+        hi = hi.max(rms);
+    }
+    (n > 0.0).then(|| ((sum2 / n).sqrt(), lo, hi))
+}
+
+/// One line of the S1 calibration note: Standard's residual levels (the paper's Tables 2–3 "standard" columns
+/// are what the scenario is calibrated against) and the residual-RMS factor Standard/WAV.
+fn calibration_note(seed: u64, standard: &Value, wavelet: &Value) -> String {
+    let mut line = format!("S1 seed {seed}:");
+    for (obs, unit, scale) in [("PR", "m", 1.0), ("CP", "mm", 1000.0)] {
+        if let (Some((s, lo, hi)), Some((w, _, _))) = (residual_levels(standard, obs), residual_levels(wavelet, obs)) {
+            line.push_str(&format!(
+                " Standard {obs} residual RMS {:.3} {unit} (pairs {:.3}–{:.3}), Standard/WAV {:.2};",
+                s * scale,
+                lo * scale,
+                hi * scale,
+                s / w
+            ));
+        }
+    }
+    let f = |v: &Value, k: &str| json_get(v, k).map_or("-".to_string(), |x| format!("{x:.3}"));
+    line.push_str(&format!(
+        " first fix {} / {} s, baseline-length RMS {} / {} m, 3D RMS {} / {} m (Standard / WAV)",
+        f(standard, "ttff_s"),
+        f(wavelet, "ttff_s"),
+        f(standard, "baseline_length_rms_error_m"),
+        f(wavelet, "baseline_length_rms_error_m"),
+        f(standard, "error_3d_rms_m"),
+        f(wavelet, "error_3d_rms_m")
+    ));
+    line
+}
 
 fn base_position(sim_dir: &Path) -> Result<String, String> {
     let text =
@@ -43,6 +91,7 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
     let mut wrong = 0.0;
     let mut runs = 0usize;
     let mut failures = Vec::new();
+    let mut calibration = Vec::new();
     for seed in 1..=seeds {
         for name in ["s0", "s1"] {
             let dir = out.join(format!("{name}-seed{seed}"));
@@ -116,6 +165,7 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
                     s1_bl_ratio.push(b / a);
                 }
                 s1_ttff_max = s1_ttff_max.max(json_get(&res[1], "ttff_s").unwrap_or(f64::INFINITY));
+                calibration.push(calibration_note(seed, &res[0], &res[1]));
             }
         }
     }
@@ -142,6 +192,12 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
     );
     push(checks, "S0+S1", &format!("wrong fixes over {runs} runs"), (runs > 0).then_some(wrong), Bar::AtMost(0.0));
     notes.push(format!("simulation: {seeds} seeds x (S0, S1) x (Standard, WAV); outputs in {}", out.display()));
+    notes.push(
+        "S1 calibration (testdata/scenarios/s1.toml: alpha 0.3, plate 2 m, code sigma 0.25/0.10 m, phase sigma \
+         1.8/0.4 mm; the paper's residual-RMS factors Standard/WAV: PR 2.3-3.1, CP 1.8-4.3):"
+            .to_string(),
+    );
+    notes.extend(calibration);
     for f in failures {
         notes.push(format!("simulation failure: {f}"));
     }
