@@ -54,6 +54,13 @@ impl UpdateProblem {
 
     /// One bench iteration: restore, predict, fill the model, update; returns the LOM statistic.
     pub fn run(&mut self) -> f64 {
+        self.prepare();
+        self.kf.update(&mut self.st, &self.meas).unwrap().lom
+    }
+
+    /// The iteration without the update (restore, predict, fill the model): its cost is the baseline to
+    /// subtract from [`Self::run`] for the update alone.
+    pub fn prepare(&mut self) {
         let Self { kf, st, base, meas, los, wavelengths, sats } = self;
         let sats = *sats;
         st.clone_from(base);
@@ -85,7 +92,6 @@ impl UpdateProblem {
                 }
             }
         }
-        kf.update(st, meas).unwrap().lom
     }
 }
 

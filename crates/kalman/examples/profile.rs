@@ -2,7 +2,7 @@
 //!
 //! `valgrind --tool=callgrind target/release/examples/profile update_l1l2 1000`
 //!
-//! Workloads: `update_l1`, `update_l1l2`, `lambda8`, `lambda16`, `lambda24`, `resolve16`.
+//! Workloads: `update_l1`, `update_l1l2` (and `fill_l1`, `fill_l1l2`: the same without the update), `lambda8`, `lambda16`, `lambda24`, `resolve16`.
 
 #[path = "../benches/problems.rs"]
 mod problems;
@@ -18,11 +18,16 @@ fn main() {
     let mut acc = 0.0;
     let t0 = std::time::Instant::now();
     match which.as_str() {
-        "update_l1" | "update_l1l2" => {
-            let wl: &[f64] = if which == "update_l1" { &[L1_M] } else { &[L1_M, L2_M] };
+        "update_l1" | "update_l1l2" | "fill_l1" | "fill_l1l2" => {
+            let wl: &[f64] = if which.ends_with("l1") { &[L1_M] } else { &[L1_M, L2_M] };
             let mut p = UpdateProblem::new(wl);
             for _ in 0..iters {
-                acc += p.run();
+                if which.starts_with("fill") {
+                    p.prepare();
+                    acc += p.meas.rows() as f64;
+                } else {
+                    acc += p.run();
+                }
             }
         }
         "lambda8" | "lambda16" | "lambda24" => {

@@ -28,14 +28,16 @@
 //! The w-test statistic of measurement i (data snooping on the innovations, Teunissen 1990) is
 //! w_i = (S⁻¹v)_i / √((S⁻¹)_ii) ~ N(0, 1) under H0.
 
+use std::sync::OnceLock;
+
 use faer::MatRef;
 
-use crate::dense::{check_finite_view, gemm, Buf};
+use crate::dense::{gemm, Buf};
 use crate::dynamics::Dynamics;
 use crate::error::{check_finite, KalmanError, Result};
 use crate::kernels::{
-    axpy_add, axpy_sub, cholesky_lower, combine_columns, dot, gemm_nt, inverse_diagonal, mirror_lower,
-    right_solve_lower, right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower,
+    all_finite, axpy_add, axpy_sub, cholesky_lower, dot, gemm_nt, inverse_diagonal, mirror_lower, right_solve_lower,
+    right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower,
 };
 use crate::measurement::MeasurementModel;
 use crate::resolve::{AmbiguityConfig, FixOutput, ResolveWorkspace};
@@ -151,8 +153,16 @@ pub struct UpdateOutput {
     m: usize,
     innovation: Vec<f64>,
     residuals: Vec<f64>,
-    w_tests: Vec<f64>,
     s: Buf,
+    /// Cholesky factor L of S (lower triangle), kept for the w-tests.
+    l: Buf,
+    /// L⁻¹ v (S⁻¹ v = L⁻ᵀ of it, for the w-tests).
+    z: Vec<f64>,
+    /// w-tests, computed on first request after each update (they need diag(S⁻¹), O(m³/6), and the
+    /// pipeline does not read them): the update itself stays allocation-free.
+    w: OnceLock<Vec<f64>>,
+    /// S mirrored to full storage, on demand.
+    s_full: OnceLock<Vec<f64>>,
     /// LOM statistic T = vᵀ S⁻¹ v / m (predicted-residual form).
     pub lom: f64,
     /// Critical value χ²_{m,α}/m of the LOM test.
@@ -169,7 +179,10 @@ impl UpdateOutput {
             m: 0,
             innovation: vec![0.0; m_max],
             residuals: vec![0.0; m_max],
-            w_tests: vec![0.0; m_max],
+            l: Buf::new(m_max, m_max),
+            z: vec![0.0; m_max],
+            w: OnceLock::new(),
+            s_full: OnceLock::new(),
             s: Buf::new(m_max, m_max),
             lom: 0.0,
             lom_critical: f64::NAN,
@@ -204,13 +217,39 @@ impl UpdateOutput {
     }
 
     /// w-test statistic per measurement, w_i = (S⁻¹v)_i / √((S⁻¹)_ii).
+    ///
+    /// Computed from the kept Cholesky factor of S on the first call after an update (one allocation).
     pub fn w_tests(&self) -> &[f64] {
-        &self.w_tests[..self.m]
+        self.w.get_or_init(|| {
+            let m = self.m;
+            let (l, ld) = (self.l.as_slice(), self.l.rows_max());
+            let mut sv = self.z[..m].to_vec();
+            solve_lower_transpose(l, ld, m, &mut sv);
+            let mut t = vec![0.0; m * m];
+            let mut d = vec![0.0; m];
+            inverse_diagonal(l, ld, m, &mut t, m, &mut d);
+            (0..m).map(|i| sv[i] / d[i].sqrt()).collect()
+        })
     }
 
-    /// Innovation covariance S = H P⁻ Hᵀ + R (m × m).
+    /// Innovation covariance S = H P⁻ Hᵀ + R (m × m), exactly symmetric.
+    ///
+    /// The update keeps its lower triangle; the full matrix is mirrored on the first call after an update
+    /// (one allocation).
     pub fn innovation_covariance(&self) -> MatRef<'_, f64> {
-        self.s.view(self.m, self.m)
+        let m = self.m;
+        let full = self.s_full.get_or_init(|| {
+            let mut f = vec![0.0; m * m];
+            for j in 0..m {
+                for i in j..m {
+                    let v = self.s.get(i, j);
+                    f[i + j * m] = v;
+                    f[j + i * m] = v;
+                }
+            }
+            f
+        });
+        MatRef::from_column_major_slice(full, m, m)
     }
 }
 
@@ -219,26 +258,14 @@ impl UpdateOutput {
 pub(crate) struct Workspace {
     /// H by rows.
     sp: RowSparse,
-    /// R as given, then its symmetric part (m × m).
+    /// R as given (m × m); its lower triangle is used (mirrored for the Joseph form).
     rsym: Buf,
-    /// Cholesky factor of sym(R) (lower), for the positive-definiteness check.
+    /// Cholesky factor of R (lower), for the positive-definiteness check.
     lr: Buf,
     /// P Hᵀ (n × m), then Yᵀ = P Hᵀ L⁻ᵀ in place.
     u: Buf,
-    /// Cholesky factor L of S (lower).
-    l: Buf,
-    /// L⁻¹ v.
-    z: Vec<f64>,
-    /// S⁻¹ v.
-    sv: Vec<f64>,
     /// Δx = K v.
     dx: Vec<f64>,
-    /// diag(S⁻¹).
-    sinv_diag: Vec<f64>,
-    /// (P Hᵀ)ᵀ = H P (m × n), for S by columns.
-    ut: Buf,
-    /// L⁻ᵀ (m × m), for diag(S⁻¹).
-    tinv: Buf,
     /// P⁺ before commit.
     pn: Buf,
     /// Joseph form: the gain K (n × m), I − K H, (I − K H) P, K R.
@@ -257,13 +284,7 @@ impl Workspace {
             rsym: Buf::new(m_max, m_max),
             lr: Buf::new(m_max, m_max),
             u: Buf::new(n_max, m_max),
-            l: Buf::new(m_max, m_max),
-            z: vec![0.0; m_max],
-            sv: vec![0.0; m_max],
             dx: vec![0.0; n_max],
-            sinv_diag: vec![0.0; m_max],
-            ut: Buf::new(m_max, n_max),
-            tinv: Buf::new(m_max, m_max),
             pn: Buf::new(n_max, n_max),
             k: Buf::new(n_max, m_max),
             a: Buf::new(n_max, n_max),
@@ -559,7 +580,22 @@ pub(crate) fn update_impl(
         Design::Model(model) => model.fill_sparse(&mut ws.sp)?,
         Design::Dense(h) => ws.sp.from_dense(h)?,
     }
-    check_finite_view("R", r)?;
+    let r_ext = match h {
+        Design::Model(model) => Some(model.r_data()),
+        Design::Dense(_) => {
+            ws.rsym.copy_from(r);
+            None
+        }
+    };
+    let (r_data, ldr) = r_ext.unwrap_or((ws.rsym.as_slice(), ws.rsym.rows_max()));
+    // Only the lower triangle of R is used: it must be finite.
+    for j in 0..m {
+        let c = &r_data[j * ldr + j..j * ldr + m];
+        if !all_finite(c) {
+            let i = j + c.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(KalmanError::NonFinite { what: "R", index: i * m + j });
+        }
+    }
     out.m = m;
     out.innovation[..m].copy_from_slice(v);
     if m == 0 {
@@ -569,8 +605,7 @@ pub(crate) fn update_impl(
         out.innovation_norm2 = 0.0;
         return Ok(());
     }
-    ws.rsym.copy_from(r);
-    let norm2 = numeric(ws, out, &state.p, n, v, form)?;
+    let norm2 = numeric(ws, out, &state.p, n, v, r_ext, form)?;
     out.innovation_norm2 = norm2;
     out.lom = norm2 / m as f64;
     out.lom_dof = m;
@@ -598,14 +633,15 @@ fn numeric(
     p: &Buf,
     n: usize,
     v: &[f64],
+    r_ext: Option<(&[f64], usize)>,
     form: CovarianceUpdate,
 ) -> Result<f64> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of `numeric_avx2`.
-        return unsafe { numeric_avx2(ws, out, p, n, v, form) };
+        return unsafe { numeric_avx2(ws, out, p, n, v, r_ext, form) };
     }
-    numeric_inline(ws, out, p, n, v, form)
+    numeric_inline(ws, out, p, n, v, r_ext, form)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -616,9 +652,10 @@ unsafe fn numeric_avx2(
     p: &Buf,
     n: usize,
     v: &[f64],
+    r_ext: Option<(&[f64], usize)>,
     form: CovarianceUpdate,
 ) -> Result<f64> {
-    numeric_inline(ws, out, p, n, v, form)
+    numeric_inline(ws, out, p, n, v, r_ext, form)
 }
 
 /// See the module docs for the algebra; every step names its formula.
@@ -629,61 +666,98 @@ fn numeric_inline(
     p: &Buf,
     n: usize,
     v: &[f64],
+    r_ext: Option<(&[f64], usize)>,
     form: CovarianceUpdate,
 ) -> Result<f64> {
     let m = v.len();
-    let Workspace { sp, rsym, lr, u, ut, l, z, sv, dx, sinv_diag, tinv, pn, k, a, b, kr, .. } = ws;
+    let Workspace { sp, rsym, lr, u, dx, pn, k, a, b, kr, .. } = ws;
+    let UpdateOutput { s: s_out, l, z, residuals, w: w_lazy, s_full, .. } = out;
+    let _ = s_full.take();
     let ldm = l.rows_max();
+    // R: the model's buffer, or the copy in `rsym`.
+    let (rd, ldr) = match r_ext {
+        Some(x) => x,
+        None => (rsym.as_slice(), rsym.rows_max()),
+    };
     let ldn = u.rows_max();
     let ldp = p.rows_max();
-    let lds = out.s.rows_max();
     let pd = p.as_slice();
+    let nd = sp.dense_cols();
+    let (hd, ldh) = sp.dense();
 
-    // Lower triangle of sym(R) = (R + Rᵀ)/2 (R as given is in `rsym`).
-    {
-        let (rd, lrd) = (rsym.as_slice(), lr.as_mut_slice());
-        for j in 0..m {
-            for i in j..m {
-                lrd[i + j * ldm] = 0.5 * (rd[i + j * ldm] + rd[j + i * ldm]);
-            }
-        }
-    }
-
-    // U = P Hᵀ: column i is Σ_c H_ic P[:, c] over the nonzeros of row i.
+    // U = P Hᵀ: the leading dense columns of H through gemm, U = P[:, ..nd] Hdᵀ, then for each row i the
+    // sparse remainder, U[:, i] += H_ic P[:, c].
     {
         let ud = u.as_mut_slice();
         for i in 0..m {
-            let (cols, vals) = sp.row(i);
-            combine_columns(&mut ud[i * ldn..i * ldn + n], None, pd, ldp, n, cols, vals);
+            ud[i * ldn..i * ldn + n].fill(0.0);
+        }
+        gemm_nt(ud, ldn, (0, 0), pd, ldp, 0, hd, (1, ldh), 0, (n, m), 0..nd, 1.0);
+        for i in 0..m {
+            let (cols, vals) = sp.sparse_row(i);
+            let ui = &mut ud[i * ldn..i * ldn + n];
+            for (&c, &h) in cols.iter().zip(vals) {
+                axpy_add(ui, h, &pd[c * ldp..c * ldp + n]);
+            }
         }
     }
 
-    // S = H U + sym(R), lower triangle by columns: S[i.., i] = sym(R)[i.., i] + Σ_c H_ic (H P)[i.., c] with
-    // H P = Uᵀ (contiguous columns), i.e. S_ri = R_ri + (H U)_ir for r ≥ i: symmetric by construction.
+    // S = H U + R, lower triangle (r ≥ i) by panels of 4 columns: S_ri = R_ri + Σ_{c<nd} Hd_rc U_ci (gemm,
+    // Y(i, c) = U[c, i]) + Σ_{c sparse in row r} H_rc U_ci; then mirrored (exactly symmetric) and copied to L.
     {
-        let ldt = ut.rows_max();
-        let (ud, utd) = (u.as_slice(), ut.as_mut_slice());
+        let lds = s_out.rows_max();
+        let (sd, ud) = (s_out.as_mut_slice(), u.as_slice());
         for i in 0..m {
-            for (c, &uc) in ud[i * ldn..i * ldn + n].iter().enumerate() {
-                utd[i + c * ldt] = uc;
+            sd[i + i * lds..m + i * lds].copy_from_slice(&rd[i + i * ldr..m + i * ldr]);
+        }
+        let mut cb = 0;
+        while cb < m {
+            let w = 4.min(m - cb);
+            gemm_nt(sd, lds, (cb, cb), hd, ldh, cb, ud, (ldn, 1), cb, (m - cb, w), 0..nd, 1.0);
+            cb += w;
+        }
+        if let Some((pc, pv, rows)) = sp.pairs() {
+            // At most two sparse entries per row (a DD phase row: ±λ on two ambiguities), padded with zeros.
+            let mut first = 0;
+            for i in 0..m {
+                while first < rows.len() && rows[first] < i {
+                    first += 1;
+                }
+                let ui = &ud[i * ldn..i * ldn + n];
+                let si = &mut sd[i * lds..i * lds + m];
+                for &r in &rows[first..] {
+                    let (c, h) = (pc[r], pv[r]);
+                    si[r] += h[0] * ui[c[0]] + h[1] * ui[c[1]];
+                }
+            }
+        } else {
+            for r in 0..m {
+                let (cols, vals) = sp.sparse_row(r);
+                if cols.is_empty() {
+                    continue;
+                }
+                for i in 0..=r {
+                    let ui = &ud[i * ldn..i * ldn + n];
+                    let mut acc = 0.0;
+                    for (&c, &h) in cols.iter().zip(vals) {
+                        acc += h * ui[c];
+                    }
+                    sd[r + i * lds] += acc;
+                }
             }
         }
-        let (ld_, lrd) = (l.as_mut_slice(), lr.as_slice());
+        let ldd = l.as_mut_slice();
         for i in 0..m {
-            let (cols, vals) = sp.row(i);
-            let o = i + i * ldm;
-            combine_columns(&mut ld_[o..o + m - i], Some(&lrd[o..o + m - i]), &utd[i..], ldt, m - i, cols, vals);
-        }
-        let sd = out.s.as_mut_slice();
-        for j in 0..m {
-            for i in j..m {
-                let v = ld_[i + j * ldm];
-                sd[i + j * lds] = v;
-                sd[j + i * lds] = v;
-            }
+            ldd[i + i * ldm..m + i * ldm].copy_from_slice(&sd[i + i * lds..m + i * lds]);
         }
     }
-    // R must be positive definite (its symmetric part: Cholesky of the lower triangle of `lr`).
+    // R must be positive definite (Cholesky of its lower triangle).
+    {
+        let lrd = lr.as_mut_slice();
+        for j in 0..m {
+            lrd[j + j * ldm..m + j * ldm].copy_from_slice(&rd[j + j * ldr..m + j * ldr]);
+        }
+    }
     cholesky_lower(lr.as_mut_slice(), ldm, m).map_err(|pivot| KalmanError::NotPositiveDefinite {
         matrix: "measurement covariance R",
         pivot,
@@ -703,9 +777,6 @@ fn numeric_inline(
     z.copy_from_slice(v);
     solve_lower(ld, ldm, m, z);
     let norm2 = dot(z, z);
-    let sv = &mut sv[..m];
-    sv.copy_from_slice(z);
-    solve_lower_transpose(ld, ldm, m, sv);
     // Δx = K v = Yᵀ z.
     let dx = &mut dx[..n];
     dx.fill(0.0);
@@ -718,7 +789,15 @@ fn numeric_inline(
             sub_syrk_lower(pn.as_mut_slice(), ldpn, pd, ldp, u.as_slice(), ldn, n, m);
         }
         CovarianceUpdate::Joseph => {
-            rsym.symmetrise(m);
+            // Full R from its lower triangle, in `lr` (free after the R check).
+            let ldq = lr.rows_max();
+            {
+                let q = lr.as_mut_slice();
+                for j in 0..m {
+                    q[j * ldq + j..j * ldq + m].copy_from_slice(&rd[j * ldr + j..j * ldr + m]);
+                }
+                mirror_lower(q, ldq, m);
+            }
             // K = Yᵀ L⁻¹.
             for j in 0..m {
                 k.col_mut(j, n).copy_from_slice(u.col(j, n));
@@ -763,7 +842,7 @@ fn numeric_inline(
                 for j in 0..m {
                     let krj = &mut krd[j * ldk..j * ldk + n];
                     krj.fill(0.0);
-                    let rj = rsym.col(j, m);
+                    let rj = lr.col(j, m);
                     for (i, &rij) in rj.iter().enumerate() {
                         if rij != 0.0 {
                             axpy_add(krj, rij, &kd[i * ldk..i * ldk + n]);
@@ -808,14 +887,10 @@ fn numeric_inline(
     }
 
     // Post-fit residuals ê = v − H Δx.
-    let res = &mut out.residuals[..m];
+    let res = &mut residuals[..m];
     res.copy_from_slice(v);
     sp.sub_mul_vec(dx, res);
-    // w-tests: w_i = (S⁻¹ v)_i / √((S⁻¹)_ii), diag(S⁻¹)_i = Σ_k (L⁻¹)²_ki.
-    let ldt = tinv.rows_max();
-    inverse_diagonal(ld, ldm, m, tinv.as_mut_slice(), ldt, sinv_diag);
-    for i in 0..m {
-        out.w_tests[i] = sv[i] / sinv_diag[i].sqrt();
-    }
+    // w-tests: on demand (`UpdateOutput::w_tests`).
+    let _ = w_lazy.take();
     Ok(norm2)
 }

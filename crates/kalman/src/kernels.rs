@@ -34,76 +34,30 @@ pub(crate) fn axpy_add(x: &mut [f64], a: f64, y: &[f64]) {
     }
 }
 
-/// Sequential dot product Σ x_i y_i (left to right).
+/// Dot product Σ x_i y_i in four interleaved partial sums (lane i mod 4, combined as (s₀ + s₁) + (s₂ + s₃)):
+/// a fixed order, so deterministic, and four times shorter a dependency chain than the sequential sum.
 #[inline(always)]
 pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
-    let mut s = 0.0;
-    for (a, b) in x.iter().zip(y) {
-        s += a * b;
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0f64; 4];
+    let mut xc = x.chunks_exact(4);
+    let mut yc = y.chunks_exact(4);
+    for (a, b) in (&mut xc).zip(&mut yc) {
+        for l in 0..4 {
+            acc[l] += a[l] * b[l];
+        }
     }
-    s
+    for (l, (a, b)) in xc.remainder().iter().zip(yc.remainder()).enumerate() {
+        acc[l] += a * b;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
 }
 
 /// Whether every value is finite (a branch-free fold, vectorised).
 #[inline(always)]
 pub(crate) fn all_finite(x: &[f64]) -> bool {
     x.iter().fold(true, |ok, v| ok & v.is_finite())
-}
-
-/// dst[r] = init[r] + Σ_k coef_k · src[r + col_k · ld] for r < `rows` (k ascending; `init` absent = 0): a
-/// combination of a few columns (the nonzeros of one sparse row), 4 rows at a time in registers.
-///
-/// Panics if an index would fall outside a slice (an internal invariant, checked once per call).
-#[inline(always)]
-pub(crate) fn combine_columns(
-    dst: &mut [f64],
-    init: Option<&[f64]>,
-    src: &[f64],
-    ld: usize,
-    rows: usize,
-    cols: &[usize],
-    coefs: &[f64],
-) {
-    let dst = &mut dst[..rows];
-    let nk = cols.len().min(coefs.len());
-    let (cols, coefs) = (&cols[..nk], &coefs[..nk]);
-    if let Some(init) = init {
-        assert!(init.len() >= rows, "combine_columns: init too short");
-    }
-    if rows == 0 {
-        return;
-    }
-    for &c in cols {
-        assert!(c * ld + rows <= src.len(), "combine_columns: source column out of bounds");
-    }
-    let sp = src.as_ptr();
-    let mut r = 0;
-    while r < rows {
-        let w = (rows - r).min(4);
-        let mut acc = [0.0f64; 4];
-        if let Some(init) = init {
-            acc[..w].copy_from_slice(&init[r..r + w]);
-        }
-        if w == 4 {
-            for (&c, &h) in cols.iter().zip(coefs) {
-                // SAFETY: r + 3 < rows and c·ld + rows ≤ src.len() (asserted above).
-                let v = unsafe {
-                    [*sp.add(r + c * ld), *sp.add(r + 1 + c * ld), *sp.add(r + 2 + c * ld), *sp.add(r + 3 + c * ld)]
-                };
-                for s in 0..4 {
-                    acc[s] += h * v[s];
-                }
-            }
-        } else {
-            for (&c, &h) in cols.iter().zip(coefs) {
-                for (s, a) in acc.iter_mut().enumerate().take(w) {
-                    *a += h * src[r + s + c * ld];
-                }
-            }
-        }
-        dst[r..r + w].copy_from_slice(&acc[..w]);
-        r += w;
-    }
 }
 
 /// Column width of the register blocks of [`gemm_nt`] and of the panels of the factorisations.
@@ -234,13 +188,16 @@ pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize) -> Result<(), u
         let (done, rest) = a.split_at_mut(jb * ld);
         // A[jb.., jb..jb+w] −= L[jb.., ..jb] L[jb..jb+w, ..jb]ᵀ.
         gemm_nt(rest, ld, (jb, 0), done, ld, jb, done, (1, ld), jb, (n - jb, w), 0..jb, -1.0);
+        // The w × w diagonal block, column by column.
+        let mut lb = [[0.0f64; NB]; NB];
+        let mut inv = [0.0f64; NB];
         for t in 0..w {
             let j = jb + t;
             let (panel_done, panel_rest) = rest.split_at_mut(t * ld);
-            let colj = &mut panel_rest[j..n];
+            let colj = &mut panel_rest[j..jb + w];
             for s in 0..t {
                 let ljs = panel_done[s * ld + j];
-                axpy_sub(colj, ljs, &panel_done[s * ld + j..s * ld + n]);
+                axpy_sub(colj, ljs, &panel_done[s * ld + j..s * ld + jb + w]);
             }
             let d = colj[0];
             if !(d > 0.0) || !d.is_finite() {
@@ -248,10 +205,18 @@ pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize) -> Result<(), u
             }
             let sq = d.sqrt();
             colj[0] = sq;
+            inv[t] = 1.0 / sq;
             for v in &mut colj[1..] {
-                *v /= sq;
+                *v *= inv[t];
             }
         }
+        for t in 0..w {
+            for q in 0..t {
+                lb[t][q] = rest[(jb + t) + q * ld];
+            }
+        }
+        // The rows below: L21 = A21 L11⁻ᵀ.
+        trsm_panel(rest, ld, jb + w..n, w, &lb, &inv);
         jb += w;
     }
     Ok(())
@@ -302,22 +267,15 @@ pub(crate) fn right_solve_lower_transpose(
             let rows = rows_of(kb - 1);
             gemm_nt(rest, ldx, (0, 0), done, ldx, 0, l, (1, ldl), kb, (rows, w), 0..kb, -1.0);
         }
+        let mut lb = [[0.0f64; NB]; NB];
+        let mut inv = [0.0f64; NB];
         for t in 0..w {
-            let k = kb + t;
-            let (pd, pr) = rest.split_at_mut(t * ldx);
-            let xk = &mut pr[..rows_of(k)];
-            for s in 0..t {
-                let lks = l[k + (kb + s) * ldl];
-                let rs = rows_of(kb + s);
-                if lks != 0.0 {
-                    axpy_sub(&mut xk[..rs], lks, &pd[s * ldx..s * ldx + rs]);
-                }
-            }
-            let dkk = l[k + k * ldl];
-            for v in xk.iter_mut() {
-                *v /= dkk;
+            inv[t] = 1.0 / l[(kb + t) * (1 + ldl)];
+            for q in 0..t {
+                lb[t][q] = l[(kb + t) + (kb + q) * ldl];
             }
         }
+        trsm_panel(rest, ldx, 0..rows_of(kb + w - 1), w, &lb, &inv);
         kb += w;
     }
 }
@@ -345,9 +303,9 @@ pub(crate) fn right_solve_lower(l: &[f64], ldl: usize, m: usize, x: &mut [f64], 
                     axpy_sub(xj, lkj, &pr[off..off + rows]);
                 }
             }
-            let d = l[j + j * ldl];
+            let inv = 1.0 / l[j + j * ldl];
             for v in xj.iter_mut() {
-                *v /= d;
+                *v *= inv;
             }
         }
         end = jb;
@@ -404,10 +362,82 @@ pub(crate) fn sub_syrk_lower(
 /// Copies the strictly lower triangle of the leading n × n block onto the upper one (exact symmetry).
 #[inline(always)]
 pub(crate) fn mirror_lower(a: &mut [f64], ld: usize, n: usize) {
+    if n == 0 {
+        return;
+    }
+    assert!((n - 1) * (ld + 1) < a.len(), "mirror_lower: out of bounds");
+    let p = a.as_mut_ptr();
     for j in 0..n {
         for i in (j + 1)..n {
-            a[j + i * ld] = a[i + j * ld];
+            // SAFETY: i, j < n, so both indices are at most (n − 1)(ld + 1) < a.len().
+            unsafe { *p.add(j + i * ld) = *p.add(i + j * ld) };
         }
+    }
+}
+
+/// The panel step of the blocked factorisations: for the rows `rows` of the w ≤ 4 columns of X at `x`
+/// (stride `ldx`), X[r, t] ← (X[r, t] − Σ_{s<t} lb[t][s] X[r, s]) · inv[t], s ascending, t ascending
+/// (a triangular solve with the w × w block of `lb`, diagonal inverted in `inv`). Four rows are kept in
+/// registers at a time.
+///
+/// Panics if an index would fall outside `x` (an internal invariant, checked once per call).
+#[inline(always)]
+pub(crate) fn trsm_panel(
+    x: &mut [f64],
+    ldx: usize,
+    rows: core::ops::Range<usize>,
+    w: usize,
+    lb: &[[f64; NB]; NB],
+    inv: &[f64; NB],
+) {
+    if rows.is_empty() || w == 0 {
+        return;
+    }
+    assert!(w <= NB && rows.end - 1 + (w - 1) * ldx < x.len(), "trsm_panel: out of bounds");
+    let p = x.as_mut_ptr();
+    let mut r = rows.start;
+    while r < rows.end {
+        let h = (rows.end - r).min(NB);
+        if h == NB && w == NB {
+            let mut v = [[0.0f64; NB]; NB];
+            for (t, vt) in v.iter_mut().enumerate() {
+                for (s, e) in vt.iter_mut().enumerate() {
+                    // SAFETY: r + s < rows.end and t < w (asserted bound above).
+                    *e = unsafe { *p.add(r + s + t * ldx) };
+                }
+            }
+            for t in 0..NB {
+                for q in 0..t {
+                    let c = lb[t][q];
+                    for s in 0..NB {
+                        v[t][s] -= c * v[q][s];
+                    }
+                }
+                for s in 0..NB {
+                    v[t][s] *= inv[t];
+                }
+            }
+            for (t, vt) in v.iter().enumerate() {
+                for (s, &e) in vt.iter().enumerate() {
+                    // SAFETY: as above.
+                    unsafe { *p.add(r + s + t * ldx) = e };
+                }
+            }
+        } else {
+            for rr in r..r + h {
+                let mut v = [0.0f64; NB];
+                for t in 0..w {
+                    let mut e = x[rr + t * ldx];
+                    for q in 0..t {
+                        e -= lb[t][q] * v[q];
+                    }
+                    e *= inv[t];
+                    v[t] = e;
+                    x[rr + t * ldx] = e;
+                }
+            }
+        }
+        r += h;
     }
 }
 

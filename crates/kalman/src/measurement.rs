@@ -88,6 +88,14 @@ impl MeasurementModel {
                 requested: n_states,
             });
         }
+        // R is zero outside its leading m × m block (so a new row and column start at zero): clear the block
+        // of the last epoch, column by column.
+        let rs = self.r.rows_max();
+        let m_old = self.m;
+        let rd = self.r.as_mut_slice();
+        for j in 0..m_old {
+            rd[j * rs..j * rs + m_old].fill(0.0);
+        }
         self.m = 0;
         self.n = n_states;
         Ok(())
@@ -122,13 +130,7 @@ impl MeasurementModel {
             }
         }
         self.row_nnz[i] = 0;
-        // New row and column of R: zero.
-        let rs = self.r.rows_max();
-        let rd = self.r.as_mut_slice();
-        rd[i * rs..i * rs + i + 1].fill(0.0);
-        for v in rd.iter_mut().skip(i).step_by(rs).take(i) {
-            *v = 0.0;
-        }
+        // The new row and column of R are already zero (see `begin`).
         Ok(i)
     }
 
@@ -255,7 +257,12 @@ impl MeasurementModel {
         let k = usize::from(k);
         let c = col as u32;
         let slots = &mut self.row_cols[row * ROW_PATTERN_MAX..(row + 1) * ROW_PATTERN_MAX];
-        // Columns usually arrive ascending: scan from the end.
+        // Columns usually arrive ascending: append.
+        if k < ROW_PATTERN_MAX && (k == 0 || slots[k - 1] < c) {
+            slots[k] = c;
+            self.row_nnz[row] = (k + 1) as u8;
+            return;
+        }
         let mut pos = k;
         while pos > 0 && slots[pos - 1] > c {
             pos -= 1;
@@ -272,6 +279,11 @@ impl MeasurementModel {
         self.row_nnz[row] = (k + 1) as u8;
     }
 
+    /// R's backing storage and column stride (entries outside the leading m × m block are zero).
+    pub(crate) fn r_data(&self) -> (&[f64], usize) {
+        (self.r.as_slice(), self.r.rows_max())
+    }
+
     /// The nonzeros of H by row, from the recorded columns (rows marked dense are scanned).
     pub(crate) fn fill_sparse(&self, sp: &mut RowSparse) -> Result<()> {
         let (m, n) = (self.m, self.n);
@@ -285,6 +297,7 @@ impl MeasurementModel {
                 sp.push_row(n, cols.iter().map(|&j| (j as usize, self.h.get(i, j as usize))))?;
             }
         }
+        sp.finish();
         Ok(())
     }
 

@@ -11,7 +11,14 @@ use faer::MatRef;
 
 use crate::error::{KalmanError, Result};
 
+/// Leading columns considered for the dense part (the dynamic states: position, velocity, acceleration).
+const DENSE_COLS_MAX: usize = 9;
+
 /// H by rows: row i holds columns `col[ptr[i]..ptr[i+1]]` with values `val[..]`.
+///
+/// Besides, the leading columns `0..nd` that are nonzero in at least half of the rows (the position columns
+/// of a DD model) are also kept as a dense m × nd block `hd`, and `split[i]` marks where row i's remaining
+/// (sparse) columns start, so that products with H can run the dense part as a small gemm.
 #[derive(Debug, Clone)]
 pub(crate) struct RowSparse {
     m: usize,
@@ -20,13 +27,109 @@ pub(crate) struct RowSparse {
     val: Vec<f64>,
     /// Per-row fill cursor of [`Self::from_dense`].
     next: Vec<usize>,
+    nd: usize,
+    hd: Vec<f64>,
+    split: Vec<usize>,
+    /// Whether every row has at most two sparse (≥ nd) entries, kept padded in `pair_col`/`pair_val`.
+    pairs: bool,
+    pair_col: Vec<[usize; 2]>,
+    pair_val: Vec<[f64; 2]>,
+    /// Rows with a nonempty sparse part, ascending.
+    pair_rows: Vec<usize>,
 }
 
 impl RowSparse {
     /// Room for `m_max` rows of `n_max` columns (every entry nonzero at worst).
     pub(crate) fn new(m_max: usize, n_max: usize) -> Self {
         let cap = m_max.max(1) * n_max.max(1);
-        Self { m: 0, ptr: vec![0; m_max + 2], col: vec![0; cap], val: vec![0.0; cap], next: vec![0; m_max + 1] }
+        Self {
+            m: 0,
+            ptr: vec![0; m_max + 2],
+            col: vec![0; cap],
+            val: vec![0.0; cap],
+            next: vec![0; m_max + 1],
+            nd: 0,
+            hd: vec![0.0; m_max.max(1) * DENSE_COLS_MAX],
+            split: vec![0; m_max + 1],
+            pairs: false,
+            pair_col: vec![[0; 2]; m_max + 1],
+            pair_val: vec![[0.0; 2]; m_max + 1],
+            pair_rows: Vec::with_capacity(m_max + 1),
+        }
+    }
+
+    /// When every row has at most two sparse entries: per row the (column, value) pairs padded with
+    /// (0, 0.0), and the rows that have any, ascending.
+    #[inline]
+    pub(crate) fn pairs(&self) -> Option<(&[[usize; 2]], &[[f64; 2]], &[usize])> {
+        self.pairs.then_some((&self.pair_col[..self.m], &self.pair_val[..self.m], &self.pair_rows[..]))
+    }
+
+    /// Number of leading dense columns nd.
+    #[inline]
+    pub(crate) fn dense_cols(&self) -> usize {
+        self.nd
+    }
+
+    /// The dense block H[:, ..nd] (column-major) and its column stride.
+    #[inline]
+    pub(crate) fn dense(&self) -> (&[f64], usize) {
+        (&self.hd, self.ptr.len() - 2)
+    }
+
+    /// Columns ≥ nd of row i and their values.
+    #[inline(always)]
+    pub(crate) fn sparse_row(&self, i: usize) -> (&[usize], &[f64]) {
+        let (a, b) = (self.split[i], self.ptr[i + 1]);
+        (&self.col[a..b], &self.val[a..b])
+    }
+
+    /// Chooses nd and fills the dense block and the row splits (after the rows are built).
+    pub(crate) fn finish(&mut self) {
+        let m = self.m;
+        let ld = self.ptr.len() - 2;
+        let mut counts = [0usize; DENSE_COLS_MAX];
+        for i in 0..m {
+            let (a, b) = (self.ptr[i], self.ptr[i + 1]);
+            for &c in &self.col[a..b] {
+                if c < DENSE_COLS_MAX {
+                    counts[c] += 1;
+                }
+            }
+        }
+        let nd = counts.iter().take_while(|&&k| k > 0 && 2 * k >= m).count();
+        self.nd = nd;
+        for c in 0..nd {
+            self.hd[c * ld..c * ld + m].fill(0.0);
+        }
+        for i in 0..m {
+            let (a, b) = (self.ptr[i], self.ptr[i + 1]);
+            let mut k = a;
+            while k < b && self.col[k] < nd {
+                self.hd[i + self.col[k] * ld] = self.val[k];
+                k += 1;
+            }
+            self.split[i] = k;
+        }
+        self.pairs = true;
+        self.pair_rows.clear();
+        for i in 0..m {
+            let (a, b) = (self.split[i], self.ptr[i + 1]);
+            if b - a > 2 {
+                self.pairs = false;
+                break;
+            }
+            let (mut c, mut v) = ([0usize; 2], [0.0f64; 2]);
+            for (t, k) in (a..b).enumerate() {
+                c[t] = self.col[k];
+                v[t] = self.val[k];
+            }
+            self.pair_col[i] = c;
+            self.pair_val[i] = v;
+            if b > a {
+                self.pair_rows.push(i);
+            }
+        }
     }
 
     /// Columns and values of row i.
@@ -84,6 +187,7 @@ impl RowSparse {
                 Ok(())
             })?;
         }
+        self.finish();
         Ok(())
     }
 
