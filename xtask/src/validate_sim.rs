@@ -4,7 +4,8 @@
 //! Per seed: S0 (no multipath) and S1 (paper-comparable multipath) are simulated, then solved with the Standard
 //! and the WAV strategy. Bars: S0, WAV's 3D truth error RMS within 10 % of Standard's (median over seeds); S1,
 //! WAV's baseline-length RMS error at most a third of Standard's (median) and WAV fixed within 7 minutes (every
-//! seed); no wrong fix in any run.
+//! seed); no wrong fix in any run. S1 is also solved with the opt-in code weighting (`--wav-code-weighting on`),
+//! with the same bars in rows of its own.
 
 use crate::validate::{json_get, push, summary_of, Bar, Check};
 use crate::workspace_root;
@@ -92,6 +93,7 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
     let mut runs = 0usize;
     let mut failures = Vec::new();
     let mut calibration = Vec::new();
+    let (mut cw_bl_ratio, mut cw_ttff_max, mut cw_wrong, mut cw_runs) = (Vec::new(), 0.0f64, 0.0, 0usize);
     for seed in 1..=seeds {
         for name in ["s0", "s1"] {
             let dir = out.join(format!("{name}-seed{seed}"));
@@ -117,8 +119,14 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
                 }
             };
             let mut res = Vec::new();
-            for mp in ["none", "wavelet"] {
-                let summary = dir.join(format!("{mp}.json"));
+            let strategies: &[&str] =
+                if name == "s1" { &["none", "wavelet", "wavelet-cw"] } else { &["none", "wavelet"] };
+            for &strategy in strategies {
+                let (mp, extra): (&str, &[&str]) = match strategy {
+                    "wavelet-cw" => ("wavelet", &["--wav-code-weighting", "on"]),
+                    other => (other, &[]),
+                };
+                let summary = dir.join(format!("{strategy}.json"));
                 let args: Vec<String> = [
                     "solve",
                     "--rover",
@@ -136,24 +144,39 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
                     "--multipath",
                     mp,
                     "--out",
-                    &dir.join(format!("{mp}.pos")).to_string_lossy(),
+                    &dir.join(format!("{strategy}.pos")).to_string_lossy(),
                     "--summary",
                     &summary.to_string_lossy(),
                 ]
                 .iter()
+                .chain(extra.iter())
                 .map(|s| s.to_string())
                 .collect();
                 match summary_of(bin, &args, &summary) {
                     Ok(v) => res.push(v),
-                    Err(e) => failures.push(format!("{name} seed {seed} {mp}: {e}")),
+                    Err(e) => failures.push(format!("{name} seed {seed} {strategy}: {e}")),
                 }
             }
-            if res.len() != 2 {
+            if res.len() != strategies.len() {
                 continue;
             }
             runs += 2;
             wrong += json_get(&res[0], "wrong_fixes").unwrap_or(f64::NAN)
                 + json_get(&res[1], "wrong_fixes").unwrap_or(f64::NAN);
+            if let Some(cw) = res.get(2) {
+                cw_runs += 1;
+                cw_wrong += json_get(cw, "wrong_fixes").unwrap_or(f64::NAN);
+                if let (Some(a), Some(b)) =
+                    (json_get(&res[0], "baseline_length_rms_error_m"), json_get(cw, "baseline_length_rms_error_m"))
+                {
+                    cw_bl_ratio.push(b / a);
+                }
+                cw_ttff_max = cw_ttff_max.max(json_get(cw, "ttff_s").unwrap_or(f64::INFINITY));
+                calibration.push(format!(
+                    "S1 seed {seed} with --wav-code-weighting on: {}",
+                    calibration_note(seed, &res[0], cw)
+                ));
+            }
             if name == "s0" {
                 if let (Some(a), Some(b)) = (json_get(&res[0], "error_3d_rms_m"), json_get(&res[1], "error_3d_rms_m")) {
                     s0_ratio.push(b / a);
@@ -191,6 +214,16 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
         Bar::AtMost(420.0),
     );
     push(checks, "S0+S1", &format!("wrong fixes over {runs} runs"), (runs > 0).then_some(wrong), Bar::AtMost(0.0));
+    let cw = "S1, WAV + code weighting (opt-in)";
+    push(checks, cw, "WAV / Standard baseline-length RMS error (median)", median(cw_bl_ratio), Bar::AtMost(1.0 / 3.0));
+    push(checks, cw, "WAV time to first fix, worst seed (s)", (cw_runs > 0).then_some(cw_ttff_max), Bar::AtMost(420.0));
+    push(
+        checks,
+        cw,
+        &format!("wrong fixed epochs over {cw_runs} runs"),
+        (cw_runs > 0).then_some(cw_wrong),
+        Bar::AtMost(0.0),
+    );
     notes.push(format!("simulation: {seeds} seeds x (S0, S1) x (Standard, WAV); outputs in {}", out.display()));
     notes.push(
         "S1 calibration (testdata/scenarios/s1.toml: alpha 0.3, plate 2 m, code sigma 0.25/0.10 m, phase sigma \

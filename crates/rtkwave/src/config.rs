@@ -175,8 +175,10 @@ pub struct MultipathConfig {
     /// the window averages down like one sample per window: equivalent white-noise variance σ²·2T/Δt,
     /// T = τΔt/2). Unlike a residual correction, which a least-squares fit cannot follow (the residual is
     /// orthogonal to the fitted model), the weight takes a biased code out of the float ambiguities before any
-    /// fix. Default on with the wavelet method; S1 (3 seeds): first fix 397–458 → 334–351 s, baseline-length
-    /// RMS ×0.58, no wrong fix; S0 and UPC unchanged (within 1 %).
+    /// fix. Opt-in (default off): on S1 (`cargo xtask validate`, 10 seeds) it brings the first fix from
+    /// 392–467 s to 322–353 s and the baseline-length RMS error to ×0.53–0.61 of Standard's, S0 and UPC
+    /// unchanged, but one seed in ten had wrong fixed epochs (2–3, while the rover moved at 400–410 s), which
+    /// Standard never has.
     pub code_weighting: bool,
 }
 
@@ -191,7 +193,7 @@ impl Default for MultipathConfig {
             threshold: "level-dependent-soft".into(),
             window: "paper".into(),
             residuals: "fixed".into(),
-            code_weighting: true,
+            code_weighting: false,
         }
     }
 }

@@ -55,8 +55,10 @@ const MAX_PHASE_INNOVATION_M: f64 = 5.0;
 const MAX_CODE_INNOVATION_M: f64 = 30.0;
 
 /// WAV code weighting: the multiple k of the estimate's white-noise standard deviation below which m̂ is noise
-/// (≈ 95 % for a Gaussian m̂). S1 (3 seeds): k = 2 gives no wrong fix and leaves S0 at Standard's error; k = 3
-/// let enough of the bias through for wrong fixes in 2 seeds (6 and 2 epochs).
+/// (≈ 95 % for a Gaussian m̂). S1 seeds 1–3: k = 2 gives no wrong fix and leaves S0 at Standard's error; k = 3
+/// let enough of the bias through for wrong fixes in 2 seeds (6 and 2 epochs). Over seeds 1–10, k = 2 still
+/// gives 2–3 wrong epochs in one seed (during the rover's move); restarting the series when the rover moves made
+/// it worse (4 seeds), so it is not done.
 const CODE_WEIGHTING_GATE_SIGMA: f64 = 2.0;
 
 /// `fix_reason` of a validated fix still waiting for `confirm_epochs` consecutive consistent epochs.

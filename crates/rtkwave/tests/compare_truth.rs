@@ -11,8 +11,8 @@
 //! epoch) WAV raised the truth error (UPC L1 3.13 → 14.9 cm, S0 8.0 → 37.8 cm): the low-frequency estimate traded
 //! off with the float ambiguities. With the defaults the null cases hold (ratios 0.99–1.00) and the injected slow
 //! multipath is lowered slightly (3.20 → 3.18 cm). S1: the corrections alone do not lower it (ratio 1.000: they
-//! start at the first fix, and S1's error is the float epochs before it); the wavelet code weighting
-//! (`multipath.code_weighting`, default) does, 33.11 → 22.66 cm (ratio 0.684), first fix 458 → 351 s.
+//! start at the first fix, and S1's error is the float epochs before it); the opt-in wavelet code weighting
+//! (`--wav-code-weighting on`) does, 33.11 → 22.66 cm (ratio 0.684), first fix 458 → 351 s.
 //! `wav_option_sweep` prints which options help and which do not.
 
 mod compare_common;
@@ -133,8 +133,8 @@ fn injected_slow_multipath_wav_lowers_the_truth_error() {
 #[test]
 fn s1_wav_lowers_the_truth_error() {
     let Some(dir) = simulated("s1") else { return };
-    let c = compare(with(sim_line(&dir, &scratch("s1-truth")), &[]), None);
-    let (s, w) = report("S1 (reflector multipath)", &c);
+    let c = compare(with(sim_line(&dir, &scratch("s1-truth")), &["--wav-code-weighting", "on"]), None);
+    let (s, w) = report("S1 (reflector multipath), WAV with code weighting", &c);
     assert!(w < 0.99 * s, "WAV {w} vs Standard {s}");
     // Issue #6: WAV fixes within 7 minutes (the rover moves at 400 s; Standard's first fix comes after it), and
     // no fixed epoch is wrong.
