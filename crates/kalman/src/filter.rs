@@ -578,7 +578,7 @@ pub(crate) fn update_impl(
     check_finite("innovation", v)?;
     match h {
         Design::Model(model) => model.fill_sparse(&mut ws.sp)?,
-        Design::Dense(h) => ws.sp.from_dense(h)?,
+        Design::Dense(h) => ws.sp.build_from_dense(h)?,
     }
     let r_ext = match h {
         Design::Model(model) => Some(model.r_data()),

@@ -18,6 +18,9 @@
 //! faer is still used where its cost is amortised or irrelevant: the user-facing views (`MatRef`), the
 //! prediction's Φ P Φᵀ (n_dyn ≤ 9 rows) and the tests' independent references.
 
+// Register-block code indexes fixed-size arrays by position on purpose.
+#![allow(clippy::needless_range_loop)]
+
 /// x ← x − a·y (elementwise; vectorises bit-exactly).
 #[inline(always)]
 pub(crate) fn axpy_sub(x: &mut [f64], a: f64, y: &[f64]) {

@@ -25,7 +25,7 @@ pub(crate) struct RowSparse {
     ptr: Vec<usize>,
     col: Vec<usize>,
     val: Vec<f64>,
-    /// Per-row fill cursor of [`Self::from_dense`].
+    /// Per-row fill cursor of [`Self::build_from_dense`].
     next: Vec<usize>,
     nd: usize,
     hd: Vec<f64>,
@@ -61,6 +61,7 @@ impl RowSparse {
     /// When every row has at most two sparse entries: per row the (column, value) pairs padded with
     /// (0, 0.0), and the rows that have any, ascending.
     #[inline]
+    #[allow(clippy::type_complexity)]
     pub(crate) fn pairs(&self) -> Option<(&[[usize; 2]], &[[f64; 2]], &[usize])> {
         self.pairs.then_some((&self.pair_col[..self.m], &self.pair_val[..self.m], &self.pair_rows[..]))
     }
@@ -154,7 +155,7 @@ impl RowSparse {
 
     /// Builds the pattern from a dense m × n view, checking every entry is finite (error names "H" and the
     /// row-major index of the first non-finite entry in column order).
-    pub(crate) fn from_dense(&mut self, h: MatRef<'_, f64>) -> Result<()> {
+    pub(crate) fn build_from_dense(&mut self, h: MatRef<'_, f64>) -> Result<()> {
         let (m, n) = (h.nrows(), h.ncols());
         self.check_capacity(m, n)?;
         self.m = m;

@@ -1,0 +1,270 @@
+//! The sparse, hand-blocked update against an independent dense reference (textbook formulas with the
+//! Gauss–Jordan inverse of `tests/common`, faer only for plain products) on random well-conditioned
+//! problems of the pipeline's shapes: code and phase double differences on single-difference ambiguities,
+//! R = D Q_SD Dᵀ correlated through the reference, 3 or 6 dynamic states, one or two carriers — for both
+//! covariance forms. And the two forms against each other on the simulated pipeline, where the kinematic
+//! reseed (900 m²) makes the covariance update cancel heavily.
+#![allow(clippy::needless_range_loop)]
+
+mod common;
+
+use common::{inverse, Rng, Scenario, L1_M, L2_M};
+use proptest::prelude::*;
+use rtkwave_kalman::faer::Mat;
+use rtkwave_kalman::{
+    AmbiguityKey, CovarianceUpdate, DdAmbiguityColumns, Dynamics, FilterConfig, FilterState, KalmanFilter,
+    MeasurementModel, Prediction,
+};
+
+/// Largest |a_ij − b_ij| over the largest |b_ij| (max-norm relative error).
+fn rel_err(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+    let mut num: f64 = 0.0;
+    let mut den: f64 = 0.0;
+    for j in 0..b.ncols() {
+        for i in 0..b.nrows() {
+            num = num.max((a[(i, j)] - b[(i, j)]).abs());
+            den = den.max(b[(i, j)].abs());
+        }
+    }
+    num / den.max(f64::MIN_POSITIVE)
+}
+
+fn col(v: &[f64]) -> Mat<f64> {
+    Mat::from_fn(v.len(), 1, |i, _| v[i])
+}
+
+/// A random problem: state with `sats · freqs` SD ambiguities and a well-conditioned dense P (eigenvalues
+/// roughly 0.05 … 20), and a model of code + phase DDs per carrier with random geometry and per-satellite
+/// SD variances (code 0.05–0.5 m, phase 0.01–0.05 m: S stays well conditioned).
+struct Problem {
+    kf: KalmanFilter,
+    st: FilterState,
+    meas: MeasurementModel,
+}
+
+fn problem(seed: u64, dynamics: Dynamics, sats: usize, freqs: usize, form: CovarianceUpdate) -> Problem {
+    let mut rng = Rng::new(seed);
+    let mut cfg = FilterConfig::new(dynamics);
+    cfg.max_ambiguities = sats * freqs + 3; // spare capacity: strides larger than the dimension
+    cfg.max_measurements = 2 * sats * freqs + 5;
+    cfg.covariance_update = form;
+    let mut kf = KalmanFilter::new(cfg).unwrap();
+    let mut st = kf.initial_state([1.0, -2.0, 3.0], 1.0).unwrap();
+    let wl = [L1_M, L2_M];
+    for f in 0..freqs {
+        for s in 0..sats {
+            st.add_ambiguity(AmbiguityKey((s * 4 + f) as u32), rng.normal() * 10.0, 1.0).unwrap();
+        }
+    }
+    // A dense, correlated, well-conditioned P⁻: one preliminary update with a random dense n × n design
+    // (H₀ = I + 0.3 G) and a diagonal R₀ correlates every state; the test then takes that P as given.
+    let n = st.dim();
+    let g = Mat::from_fn(n, n, |_, _| rng.normal());
+    let h0 = Mat::from_fn(n, n, |i, j| g[(i, j)] * 0.3 + if i == j { 1.0 } else { 0.0 });
+    let r0 = Mat::from_fn(n, n, |i, j| if i == j { 0.5 + rng.uniform() } else { 0.0 });
+    let v0: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    kf.update_with(&mut st, &v0, h0.as_ref(), r0.as_ref()).unwrap();
+    // Model: per carrier, satellite 0 is the reference.
+    let mut meas = kf.measurement_model();
+    meas.begin(n).unwrap();
+    let los: Vec<[f64; 3]> = (0..sats)
+        .map(|_| {
+            let az = rng.uniform() * core::f64::consts::TAU;
+            let el = 0.2 + rng.uniform() * 1.3;
+            [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()]
+        })
+        .collect();
+    for f in 0..freqs {
+        let var_code: Vec<f64> = (0..sats).map(|_| (0.05 + 0.45 * rng.uniform()).powi(2)).collect();
+        let var_phase: Vec<f64> = (0..sats).map(|_| (0.01 + 0.04 * rng.uniform()).powi(2)).collect();
+        let first = meas.rows();
+        let ri = st.ambiguity_index(AmbiguityKey(f as u32)).unwrap();
+        for s in 1..sats {
+            meas.push_double_difference(rng.normal(), los[s], los[0], None).unwrap();
+            let si = st.ambiguity_index(AmbiguityKey((s * 4 + f) as u32)).unwrap();
+            let cols = DdAmbiguityColumns { satellite_index: si, reference_index: ri, wavelength_m: wl[f] };
+            meas.push_double_difference(0.1 * rng.normal(), los[s], los[0], Some(cols)).unwrap();
+        }
+        // R = D Q_SD Dᵀ: rows alternate code, phase; same-type DDs share the reference's SD variance.
+        for a in 0..2 * (sats - 1) {
+            for b in 0..2 * (sats - 1) {
+                if a % 2 != b % 2 {
+                    continue;
+                }
+                let var = if a % 2 == 0 { &var_code } else { &var_phase };
+                let (sa, sb) = (a / 2 + 1, b / 2 + 1);
+                let v = var[0] + if sa == sb { var[sa] } else { 0.0 };
+                meas.set_r(first + a, first + b, v).unwrap();
+            }
+        }
+    }
+    Problem { kf, st, meas }
+}
+
+/// The textbook update (dense, Joseph form, explicit inverse): (x⁺, P⁺, S, residuals, T, w).
+#[allow(clippy::type_complexity)]
+fn reference(
+    x: &[f64],
+    p: &Mat<f64>,
+    h: &Mat<f64>,
+    r: &Mat<f64>,
+    v: &[f64],
+) -> (Mat<f64>, Mat<f64>, Mat<f64>, Mat<f64>, f64, Vec<f64>) {
+    let n = p.nrows();
+    let m = h.nrows();
+    let s = h * p * h.transpose() + r;
+    let si = inverse(&s);
+    let k = p * h.transpose() * &si;
+    let vm = col(v);
+    let dx = &k * &vm;
+    let a = Mat::<f64>::identity(n, n) - &k * h;
+    let pn = &a * p * a.transpose() + &k * r * k.transpose();
+    let xn = Mat::from_fn(n, 1, |i, _| x[i] + dx[(i, 0)]);
+    let res = &vm - h * &dx;
+    let t = (vm.transpose() * &si * &vm)[(0, 0)] / m as f64;
+    let siv = &si * &vm;
+    let w = (0..m).map(|i| siv[(i, 0)] / si[(i, i)].sqrt()).collect();
+    (xn, pn, s, res, t, w)
+}
+
+fn check_against_reference(seed: u64, dynamics: Dynamics, sats: usize, freqs: usize, form: CovarianceUpdate) {
+    let Problem { mut kf, mut st, meas } = problem(seed, dynamics, sats, freqs, form);
+    let x0 = st.x().to_vec();
+    let p0 = st.covariance().to_owned();
+    let h = meas.h().to_owned();
+    let r = meas.r().to_owned();
+    let v = meas.innovation().to_vec();
+    let (xr, pr, sr, er, tr, wr) = reference(&x0, &p0, &h, &r, &v);
+    let mut st_dense = st.clone();
+    let out = kf.update(&mut st, &meas).unwrap();
+    let tol = 1e-9;
+    let dx = Mat::from_fn(x0.len(), 1, |i, _| st.x()[i] - x0[i]);
+    let dxr = Mat::from_fn(x0.len(), 1, |i, _| xr[(i, 0)] - x0[i]);
+    assert!(rel_err(&dx, &dxr) < tol, "Δx {}", rel_err(&dx, &dxr));
+    assert!(rel_err(&st.covariance().to_owned(), &pr) < tol, "P⁺ {}", rel_err(&st.covariance().to_owned(), &pr));
+    assert!(rel_err(&out.innovation_covariance().to_owned(), &sr) < tol);
+    assert!(rel_err(&col(out.residuals()), &er) < tol, "residuals");
+    assert!((out.lom - tr).abs() < tol * tr, "LOM {} vs {tr}", out.lom);
+    assert!(rel_err(&col(out.w_tests()), &col(&wr)) < tol, "w-tests");
+    // Exactly symmetric.
+    let p = st.covariance();
+    for i in 0..p.nrows() {
+        for j in 0..p.ncols() {
+            assert_eq!(p[(i, j)].to_bits(), p[(j, i)].to_bits());
+        }
+    }
+    // The dense entry point (H scanned for its nonzeros) computes the same numbers bit for bit.
+    let lom = out.lom;
+    let out2 = kf.update_with(&mut st_dense, &v, h.as_ref(), r.as_ref()).unwrap();
+    assert_eq!(out2.lom.to_bits(), lom.to_bits());
+    assert_eq!(st_dense, st);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn cholesky_form_matches_reference(seed in any::<u64>(), sats in 4usize..=12, freqs in 1usize..=2, cv in any::<bool>()) {
+        let dynamics = if cv {
+            Dynamics::ConstantVelocity { acceleration_psd_enu_m2_s3: [0.1; 3] }
+        } else {
+            Dynamics::Kinematic { position_variance_m2: 900.0 }
+        };
+        check_against_reference(seed, dynamics, sats, freqs, CovarianceUpdate::Cholesky);
+    }
+
+    #[test]
+    fn joseph_form_matches_reference(seed in any::<u64>(), sats in 4usize..=12, freqs in 1usize..=2, cv in any::<bool>()) {
+        let dynamics = if cv {
+            Dynamics::ConstantVelocity { acceleration_psd_enu_m2_s3: [0.1; 3] }
+        } else {
+            Dynamics::Static
+        };
+        check_against_reference(seed, dynamics, sats, freqs, CovarianceUpdate::Joseph);
+    }
+}
+
+/// A model whose rows are dense (more than the 8 recorded columns, and edited through `h_mut`) gives the
+/// same update as the dense entry point.
+#[test]
+fn dense_rows_and_h_mut_fall_back_to_scanning() {
+    let Problem { mut kf, mut st, mut meas } = problem(5, Dynamics::Static, 6, 2, CovarianceUpdate::Cholesky);
+    let n = st.dim();
+    // Row 0 dense through set_h, row 1 edited through h_mut.
+    for j in 0..n {
+        meas.set_h(0, j, 0.01 * (j as f64 + 1.0)).unwrap();
+    }
+    meas.h_mut()[(1, n - 1)] = 0.5;
+    let h = meas.h().to_owned();
+    let r = meas.r().to_owned();
+    let v = meas.innovation().to_vec();
+    let mut st2 = st.clone();
+    let a = kf.update(&mut st, &meas).unwrap().lom;
+    let b = kf.update_with(&mut st2, &v, h.as_ref(), r.as_ref()).unwrap().lom;
+    assert_eq!(a.to_bits(), b.to_bits());
+    assert_eq!(st, st2);
+}
+
+/// On the simulated kinematic L1+L2 pipeline the two covariance forms agree to the rounding bound of the
+/// Cholesky form's cancellation, |ΔP| ≲ c·m·ε·max P⁻_ii per epoch (P⁻ holds the 900 m² reseed): asserted
+/// with c = 8 (measured: 1.3e-11 m² after the first epoch against a bound of 5e-11). The states agree to a
+/// few ulps, the LOM statistics to the sensitivity of mm-level innovations, the fixes exactly.
+#[test]
+fn forms_agree_on_the_kinematic_pipeline() {
+    let run = |form: CovarianceUpdate| {
+        let sats = 9;
+        let mut sc = Scenario::new(sats, &[L1_M, L2_M], 17);
+        let mut cfg = FilterConfig::new(Dynamics::Kinematic { position_variance_m2: 900.0 });
+        cfg.max_ambiguities = 2 * sats;
+        cfg.max_measurements = 4 * sats;
+        cfg.covariance_update = form;
+        let mut kf = KalmanFilter::new(cfg).unwrap();
+        let mut st = kf.initial_state(sc.truth_m, 100.0).unwrap();
+        sc.add_ambiguities(&mut st);
+        let mut meas = kf.measurement_model();
+        let pairs = sc.pairs();
+        let mut out = Vec::new();
+        for k in 0..40 {
+            let pred = Prediction { position_seed_m: Some(sc.truth_m), ..Prediction::new(1.0) };
+            kf.predict(&mut st, &pred).unwrap();
+            let pmax = (0..st.dim()).map(|i| st.covariance()[(i, i)]).fold(0.0, f64::max);
+            sc.fill(k, &st, &mut meas);
+            let lom = kf.update(&mut st, &meas).unwrap().lom;
+            let fix = kf.resolve(&st, &pairs).unwrap();
+            out.push((lom, st.clone(), pmax, fix.is_fixed(), fix.fixed_ambiguities_cycles().to_vec()));
+        }
+        out
+    };
+    let a = run(CovarianceUpdate::Cholesky);
+    let b = run(CovarianceUpdate::Joseph);
+    let m = 32.0;
+    let mut worst: f64 = 0.0;
+    for (k, (ea, eb)) in a.iter().zip(&b).enumerate() {
+        // The innovations are mm-level differences of ~1e4-cycle ambiguity states: a few ulps of those
+        // (ε · 1e4 cycles · λ ≈ 4e-13 m each) move T by ~1e-10 relative per ulp; allow 1e-6.
+        assert!((ea.0 - eb.0).abs() <= 1e-6 * eb.0, "epoch {k}: LOM {} vs {}", ea.0, eb.0);
+        let (pa, pb) = (ea.1.covariance(), eb.1.covariance());
+        let bound = 8.0 * m * f64::EPSILON * ea.2.max(eb.2) * (k + 1) as f64;
+        for i in 0..pa.nrows() {
+            for j in 0..pa.ncols() {
+                assert!(
+                    (pa[(i, j)] - pb[(i, j)]).abs() <= bound,
+                    "epoch {k} P[{i},{j}]: {} vs {}",
+                    pa[(i, j)],
+                    pb[(i, j)]
+                );
+            }
+        }
+        // States: the rounding-level differences of P (1e-11 relative) reach x through the gain, amplified
+        // by the conditioning of S (mm phase against a 30 m position prior, ~1e5): within 1e-6 σ.
+        for (i, (xa, xb)) in ea.1.x().iter().zip(eb.1.x()).enumerate() {
+            let sigma = eb.1.covariance()[(i, i)].sqrt();
+            worst = worst.max((xa - xb).abs() / sigma);
+            assert!((xa - xb).abs() <= 1e-6 * sigma, "epoch {k}: x[{i}] {xa} vs {xb} (σ {sigma})");
+        }
+        assert_eq!(ea.3, eb.3, "epoch {k}: fix status");
+        assert_eq!(ea.4, eb.4, "epoch {k}: fixed integers");
+    }
+    assert!(a.iter().any(|e| e.3), "the run fixes");
+    eprintln!("largest state difference between the forms: {worst:.2e} σ");
+}
