@@ -175,10 +175,10 @@ pub struct MultipathConfig {
     /// the window averages down like one sample per window: equivalent white-noise variance σ²·2T/Δt,
     /// T = τΔt/2). Unlike a residual correction, which a least-squares fit cannot follow (the residual is
     /// orthogonal to the fitted model), the weight takes a biased code out of the float ambiguities before any
-    /// fix. Opt-in (default off): on S1 (`cargo xtask validate`, 10 seeds) it brings the first fix from
-    /// 392–467 s to 322–353 s and the baseline-length RMS error to ×0.53–0.61 of Standard's, S0 and UPC
-    /// unchanged, but one seed in ten had wrong fixed epochs (2–3, while the rover moved at 400–410 s), which
-    /// Standard never has.
+    /// fix. With it the engine requires `ambiguity.confirm_epochs` ≥ 3 (without, one S1 seed in ten had 2–3 wrong
+    /// fixed epochs while the rover moved). Opt-in (default off: the confirmation costs 2 s of first fix and, on
+    /// the UPC L1+L2 pair, 0.5 cm of 3D RMS): on S1 (10 seeds) the first fix goes from 392–467 s to 327–353 s,
+    /// the baseline-length RMS error to ×0.53–0.62 of Standard's, no wrong fix; S0 unchanged.
     pub code_weighting: bool,
 }
 

@@ -58,8 +58,12 @@ const MAX_CODE_INNOVATION_M: f64 = 30.0;
 /// (≈ 95 % for a Gaussian m̂). S1 seeds 1–3: k = 2 gives no wrong fix and leaves S0 at Standard's error; k = 3
 /// let enough of the bias through for wrong fixes in 2 seeds (6 and 2 epochs). Over seeds 1–10, k = 2 still
 /// gives 2–3 wrong epochs in one seed (during the rover's move); restarting the series when the rover moves made
-/// it worse (4 seeds), so it is not done.
+/// it worse (4 seeds), so it is not done; the confirmation below removes them.
 const CODE_WEIGHTING_GATE_SIGMA: f64 = 2.0;
+/// WAV code weighting takes code information out of the float: a fix must then hold the same integers over this
+/// many consecutive epochs (`ambiguity.confirm_epochs` is raised to it). S1 seeds 1–10: the wrong fixed epochs
+/// (2–3 in one seed, single epochs while the rover moved) disappear, first fix +2 s.
+const CODE_WEIGHTING_CONFIRM_EPOCHS: u32 = 3;
 
 /// `fix_reason` of a validated fix still waiting for `confirm_epochs` consecutive consistent epochs.
 const UNCONFIRMED: &str = "validated fix not yet confirmed";
@@ -223,11 +227,14 @@ pub fn ambiguity_key(sat: SatId, freq: FreqId) -> AmbiguityKey {
 impl Engine {
     /// A new engine for one base/rover pair.
     pub fn new(
-        cfg: Config,
+        mut cfg: Config,
         store: EphemerisStore,
         klobuchar: Option<KlobucharParams>,
         base_pos_m: Ecef,
     ) -> Result<Engine, EngineError> {
+        if cfg.multipath.method == MultipathMethod::Wavelet && cfg.multipath.code_weighting {
+            cfg.ambiguity.confirm_epochs = cfg.ambiguity.confirm_epochs.max(CODE_WEIGHTING_CONFIRM_EPOCHS);
+        }
         let mut dd_cfg = match cfg.freq {
             Freq::L1 => DdConfig { signals: vec![SignalSpec::gps_l1()], ..DdConfig::default() },
             Freq::L1l2 => DdConfig::gps_l1_l2(),

@@ -12,7 +12,7 @@
 //! off with the float ambiguities. With the defaults the null cases hold (ratios 0.99–1.00) and the injected slow
 //! multipath is lowered slightly (3.20 → 3.18 cm). S1: the corrections alone do not lower it (ratio 1.000: they
 //! start at the first fix, and S1's error is the float epochs before it); the opt-in wavelet code weighting
-//! (`--wav-code-weighting on`) does, 33.11 → 22.66 cm (ratio 0.684), first fix 458 → 351 s.
+//! (`--wav-code-weighting on`, fixes confirmed over 3 epochs) does, 33.11 → 22.7 cm (ratio 0.69), first fix 458 → 353 s.
 //! `wav_option_sweep` prints which options help and which do not.
 
 mod compare_common;
