@@ -18,7 +18,8 @@ pub fn denoise(
     rule.validate()?;
     let mut plan = Dwt::new(wavelet.clone(), mode, x.len(), levels)?;
     let gains = highpass_gains(wavelet.dec_lo(), wavelet.dec_hi(), levels);
-    let mut scratch = vec![0.0; plan.detail(1).map_or(0, <[f64]>::len)];
+    let mut scratch =
+        vec![0.0; (1..=plan.levels()).filter_map(|l| plan.detail(l)).map(<[f64]>::len).max().unwrap_or(0)];
     plan.forward(x)?;
     let summary = shrink(&mut plan, rule, &gains, &mut scratch);
     let mut out = vec![0.0; x.len()];

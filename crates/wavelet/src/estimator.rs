@@ -51,8 +51,12 @@ use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
 use crate::point_synthesis::PointSynthesis;
+use crate::running_mad::RunningMad;
 use crate::sliding_dwt::SlidingDwt;
-use crate::threshold::{highpass_gains, shrink, ShrinkSummary, ThresholdRule};
+use crate::threshold::{
+    apply_lambdas, highpass_gains, level_lambdas, shrink, zeroed_count, NoiseSigma, ShrinkSummary, ThresholdRule,
+    ThresholdScope,
+};
 use crate::wavelet::Wavelet;
 
 /// Smallest window accepted: two finest coefficients for a median and a second level (METHOD-NOTES §1.4).
@@ -132,6 +136,12 @@ pub struct SlidingEstimator {
     /// Full reconstruction of the last window, computed on demand by [`SlidingEstimator::last_reconstruction`].
     recon: Vec<f64>,
     recon_valid: bool,
+    /// MAD medians of the detail bands, kept incrementally across windows (see [`RunningMad`]).
+    mad: RunningMad,
+    /// Threshold of each detail level for the last window (`None`: kept), and whether the plan's coefficients
+    /// have been thresholded with them (the fast path thresholds only the coefficients it reads).
+    lambdas: Vec<Option<f64>>,
+    shrunk: bool,
     scratch: Vec<f64>,
     gains: Vec<f64>,
     plan: Dwt,
@@ -147,7 +157,7 @@ impl SlidingEstimator {
         config.rule.validate()?;
         let gains = highpass_gains(config.wavelet.dec_lo(), config.wavelet.dec_hi(), config.levels.min(32));
         let plan = Dwt::new(config.wavelet, config.mode, config.window, config.levels)?;
-        let finest = plan.detail(1).map_or(0, <[f64]>::len);
+        let longest = (1..=plan.levels()).filter_map(|l| plan.detail(l)).map(<[f64]>::len).max().unwrap_or(0);
         let newest = config.window - 1;
         let form: &[(usize, f64)] = match (config.estimator_mode, config.extrapolation) {
             (EstimatorMode::Causal, Extrapolation::Linear) => &[(newest, 2.0), (newest - 1, -1.0)],
@@ -155,6 +165,14 @@ impl SlidingEstimator {
         };
         let point = PointSynthesis::new(&plan, form);
         let sliding = SlidingDwt::new(&plan);
+        let mad_levels = match (config.rule.sigma, config.rule.scope) {
+            (NoiseSigma::Known(_), _) => 0,
+            (NoiseSigma::Mad, ThresholdScope::LevelDependent) => plan.levels(),
+            (NoiseSigma::Mad, _) => 1,
+        };
+        let interiors: Vec<_> = (1..=mad_levels).map(|l| sliding.detail_interior(l)).collect();
+        let lens: Vec<usize> = (1..=mad_levels).map(|l| plan.detail(l).map_or(0, <[f64]>::len)).collect();
+        let mad = RunningMad::new(&interiors, &lens);
         Ok(SlidingEstimator {
             window: config.window,
             estimator_mode: config.estimator_mode,
@@ -167,7 +185,10 @@ impl SlidingEstimator {
             point,
             recon: vec![0.0; config.window],
             recon_valid: false,
-            scratch: vec![0.0; finest],
+            mad,
+            lambdas: vec![None; plan.levels()],
+            shrunk: true,
+            scratch: vec![0.0; longest],
             gains,
             plan,
             last: None,
@@ -190,6 +211,7 @@ impl SlidingEstimator {
         self.filled = 0;
         self.last = None;
         self.recon_valid = false;
+        self.mad.reset();
     }
 
     /// Add the sample of epoch k and return the estimate for epoch k, once enough samples are held
@@ -241,6 +263,10 @@ impl SlidingEstimator {
     /// here, on demand, from the thresholded coefficients of that window.
     pub fn last_reconstruction(&mut self) -> &[f64] {
         if !self.recon_valid && self.last.is_some() {
+            if !self.shrunk {
+                apply_lambdas(&mut self.plan, &self.lambdas, self.rule.kind);
+                self.shrunk = true;
+            }
             // Lengths match by construction.
             let _ = self.plan.inverse(&mut self.recon);
             self.recon_valid = true;
@@ -259,28 +285,40 @@ impl SlidingEstimator {
         self.filled = (self.filled + 1).min(self.window);
     }
 
-    /// Forward DWT of the full window (from the streams, or by the plan on the whole window) and the threshold
-    /// rule, leaving the thresholded coefficients in the plan.
-    fn analyse_window(&mut self, from_streams: bool) -> bool {
+    /// The fast path: the forward DWT from the streams, the thresholds (MAD medians kept incrementally), and
+    /// the estimate as a sparse form of the coefficients thresholded on the fly; the plan keeps the
+    /// unthresholded coefficients until [`SlidingEstimator::last_reconstruction`] needs them all.
+    fn estimate_point(&mut self) -> Option<f64> {
         // When full, `head` points at the oldest sample. The lengths match by construction, so this cannot fail.
         let window = &self.ring[self.head..self.head + self.window];
-        let done = if from_streams { self.sliding.forward(window, &mut self.plan) } else { self.plan.forward(window) };
-        if done.is_err() {
-            return false;
-        }
-        self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));
+        self.sliding.forward(window, &mut self.plan).ok()?;
+        let start = self.sliding.window_start();
+        let mad = &mut self.mad;
+        let (sigma_finest, lambda_finest) = level_lambdas(
+            &self.plan,
+            &self.rule,
+            &self.gains,
+            |level, d| mad.median_abs(level, d, start),
+            &mut self.lambdas,
+        );
+        let finest = self.plan.detail(1).unwrap_or(&[]);
+        let zeroed_finest = match self.lambdas.first().copied().flatten() {
+            Some(lambda) => zeroed_count(finest, lambda, self.rule.kind),
+            None => finest.iter().filter(|v| **v == 0.0).count(),
+        };
+        self.last = Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest: finest.len() });
+        self.shrunk = false;
         self.recon_valid = false;
-        true
+        Some(self.point.evaluate_shrunk(&self.plan, &self.lambdas, self.rule.kind))
     }
 
-    fn estimate_point(&mut self) -> Option<f64> {
-        self.analyse_window(true).then(|| self.point.evaluate(&self.plan))
-    }
-
+    /// The reference: [`Dwt::forward`] of the whole window, [`shrink`], the whole inverse.
     fn estimate_full(&mut self) -> Option<f64> {
-        if !self.analyse_window(false) {
-            return None;
-        }
+        let window = &self.ring[self.head..self.head + self.window];
+        self.plan.forward(window).ok()?;
+        self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));
+        self.shrunk = true;
+        self.recon_valid = false;
         let linear = self.estimator_mode == EstimatorMode::Causal && self.extrapolation == Extrapolation::Linear;
         let r = self.last_reconstruction();
         let (last, previous) = (r[r.len() - 1], r[r.len() - 2]);

@@ -10,6 +10,7 @@
 //! * [`dwt`]: one analysis / synthesis step (`pywt.dwt` / `pywt.idwt`), allocation-free `_into` forms.
 //! * [`multilevel`]: the Mallat pyramid — [`Dwt`] plan (no allocation per transform), [`wavedec`], [`waverec`].
 //! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
+//! * `running_mad` (private): the MAD medians of a sliding window's detail bands, kept incrementally.
 //! * [`sliding_dwt`]: the multi-level DWT of a sliding window, reading the edge-independent coefficients
 //!   from undecimated streams and computing only those near the window's edges.
 //! * [`threshold`]: hard / soft shrinkage, MAD noise estimate, universal threshold, level-dependent rule.
@@ -38,6 +39,7 @@ pub mod estimator;
 pub mod mode;
 pub mod multilevel;
 pub mod point_synthesis;
+mod running_mad;
 pub mod sliding_dwt;
 pub mod swt;
 pub mod tables;
@@ -54,7 +56,7 @@ pub use point_synthesis::PointSynthesis;
 pub use sliding_dwt::SlidingDwt;
 pub use swt::{iswt, swt, swt_max_level, SwtLevel};
 pub use threshold::{
-    hard_threshold, mad_sigma, median_abs, soft_threshold, threshold, universal_threshold, NoiseSigma, ShrinkSummary,
-    ThresholdKind, ThresholdRule, ThresholdScope,
+    hard_threshold, mad_sigma, median_abs, shrink_value, soft_threshold, threshold, universal_threshold, NoiseSigma,
+    ShrinkSummary, ThresholdKind, ThresholdRule, ThresholdScope,
 };
 pub use wavelet::{spline_pair, wavelet_names, Family, Wavelet, WAVELET_NAMES};

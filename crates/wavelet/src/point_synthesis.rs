@@ -18,6 +18,7 @@
 use crate::dwt::idwt_len;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
+use crate::threshold::{shrink_value, ThresholdKind};
 
 /// The non-zero weights of one linear form of a plan's inverse output, band by band.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,6 +83,24 @@ impl PointSynthesis {
         let mut sum = dot(&self.approx, plan.approx());
         for (level, weights) in self.details.iter().enumerate() {
             sum += dot(weights, plan.detail(level + 1).unwrap_or(&[]));
+        }
+        sum
+    }
+
+    /// Value of the form for the plan's coefficients thresholded on the fly: those of detail level L with
+    /// `lambdas[L − 1]` ([`shrink_value`]; `None` or a missing entry: kept). The same as thresholding the plan
+    /// with [`crate::threshold`] and then [`PointSynthesis::evaluate`], bit for bit, reading only the terms.
+    pub fn evaluate_shrunk(&self, plan: &Dwt, lambdas: &[Option<f64>], kind: ThresholdKind) -> f64 {
+        let mut sum = dot(&self.approx, plan.approx());
+        for (level, weights) in self.details.iter().enumerate() {
+            let c = plan.detail(level + 1).unwrap_or(&[]);
+            sum += match lambdas.get(level).copied().flatten() {
+                Some(lambda) => weights
+                    .iter()
+                    .map(|&(i, w)| w * c.get(i).map_or(0.0, |&v| shrink_value(v, lambda, kind)))
+                    .sum::<f64>(),
+                None => dot(weights, c),
+            };
         }
         sum
     }

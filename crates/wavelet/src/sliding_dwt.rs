@@ -193,6 +193,21 @@ impl SlidingDwt {
         (inner, total - inner)
     }
 
+    /// Window outputs of the detail band of `level` (1 = finest) read from the stream, which therefore do not
+    /// change from one window to the next but by a shift (empty for an unstreamed level or outside the depth).
+    pub(crate) fn detail_interior(&self, level: usize) -> Range<usize> {
+        match level.checked_sub(1) {
+            Some(li) if li < self.streamed => self.levels[li].bands[1].interior.clone(),
+            _ => 0..0,
+        }
+    }
+
+    /// Absolute (wrapping) index of the oldest sample of the current window: the windows `s` and `s + 2^L`
+    /// share their interior coefficients of level L, shifted by one.
+    pub(crate) fn window_start(&self) -> usize {
+        self.t.wrapping_sub(self.window - 1)
+    }
+
     /// Take the next sample: extend every stream by the value its newest input completes.
     pub fn push(&mut self, sample: f64) {
         self.t = self.t.wrapping_add(1);

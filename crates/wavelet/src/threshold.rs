@@ -6,7 +6,7 @@
 //! Silverman 1997, *J. R. Statist. Soc. B* 59:319, eq. 2).
 
 use crate::error::WaveletError;
-use crate::multilevel::Dwt;
+use crate::multilevel::{Dwt, MAX_LEVELS};
 
 /// The normal-consistency constant of the median absolute deviation: Φ⁻¹(3/4) = 0.6745 (to the four digits
 /// used by Donoho & Johnstone and by PyWavelets' documentation).
@@ -184,48 +184,98 @@ pub fn highpass_gains(dec_lo: &[f64], dec_hi: &[f64], levels: usize) -> Vec<f64>
     gains
 }
 
-/// Apply `rule` to the detail coefficients held by `plan`.
-///
-/// `gains` are the [`highpass_gains`] of the plan's wavelet (only used with [`NoiseSigma::Known`]);
-/// `scratch` must hold at least as many values as the finest detail band. Never allocates.
-pub fn shrink(plan: &mut Dwt, rule: &ThresholdRule, gains: &[f64], scratch: &mut [f64]) -> ShrinkSummary {
+/// One value of [`threshold`]: hard `|v| < λ → 0`, soft `sign(v) max(|v| − λ, 0)`, the same expressions as the
+/// slice forms (so thresholding a coefficient on the fly gives the same bits as thresholding the band).
+#[inline]
+pub fn shrink_value(v: f64, lambda: f64, kind: ThresholdKind) -> f64 {
+    match kind {
+        ThresholdKind::Hard => {
+            if v.abs() < lambda {
+                0.0
+            } else {
+                v
+            }
+        }
+        ThresholdKind::Soft => {
+            let m = v.abs() - lambda;
+            if m > 0.0 {
+                m.copysign(v)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+/// Number of values of `d` that [`threshold`] leaves at zero (those it zeroes and those already zero),
+/// without modifying `d`.
+pub(crate) fn zeroed_count(d: &[f64], lambda: f64, kind: ThresholdKind) -> usize {
+    match kind {
+        ThresholdKind::Hard => d.iter().map(|v| (v.abs() < lambda || *v == 0.0) as usize).sum(),
+        ThresholdKind::Soft => d.iter().map(|v| (shrink_value(*v, lambda, ThresholdKind::Soft) == 0.0) as usize).sum(),
+    }
+}
+
+/// The thresholds of `rule` for the detail levels of `plan`: `lambdas[L − 1]` is λ of level L, or `None`
+/// for a level the rule keeps (`lambdas` at least `plan.levels()` long; extra entries are set to `None`).
+/// `median(L, d)` must return `median(|d|)` of level L's band `d` (used with [`NoiseSigma::Mad`] only).
+/// Returns σ and λ of the finest level.
+pub(crate) fn level_lambdas(
+    plan: &Dwt,
+    rule: &ThresholdRule,
+    gains: &[f64],
+    mut median: impl FnMut(usize, &[f64]) -> f64,
+    lambdas: &mut [Option<f64>],
+) -> (f64, f64) {
     let n = plan.signal_len();
-    let levels = plan.levels();
-    let sigma_at = |d: &[f64], level: usize, scratch: &mut [f64]| -> f64 {
+    let mut sigma_at = |level: usize| -> f64 {
         match rule.sigma {
-            NoiseSigma::Mad => median_abs(d, scratch) / MAD_NORMAL_CONSTANT,
+            NoiseSigma::Mad => median(level, plan.detail(level).unwrap_or(&[])) / MAD_NORMAL_CONSTANT,
             NoiseSigma::Known(s) => s * gains.get(level - 1).copied().unwrap_or(1.0),
         }
     };
     // λ = σ·√(2 ln n) with one n for every level: the factor once (bit-identical to `universal_threshold`).
     let factor = universal_threshold(1.0, n);
     let universal = |sigma: f64| if n <= 1 { 0.0 } else { sigma * factor };
-    let finest = plan.detail(1).unwrap_or(&[]);
-    let sigma_finest = sigma_at(finest, 1, scratch);
+    let sigma_finest = sigma_at(1);
     let lambda_finest = universal(sigma_finest);
     let last = match rule.scope {
         ThresholdScope::Finest => 1,
-        _ => levels,
+        _ => plan.levels(),
     };
-    let mut zeroed_finest = 0;
-    let mut count_finest = 0;
-    for level in 1..=last {
-        let lambda = match rule.scope {
-            ThresholdScope::LevelDependent if level > 1 => {
-                let d = plan.detail(level).unwrap_or(&[]);
-                universal(sigma_at(d, level, scratch))
-            }
-            _ => lambda_finest,
+    for (li, l) in lambdas.iter_mut().enumerate() {
+        let level = li + 1;
+        *l = match rule.scope {
+            _ if level > last || level > plan.levels() => None,
+            ThresholdScope::LevelDependent if level > 1 => Some(universal(sigma_at(level))),
+            _ => Some(lambda_finest),
         };
-        if let Some(d) = plan.detail_mut(level) {
-            threshold(d, lambda, rule.kind);
-            if level == 1 {
-                count_finest = d.len();
-                zeroed_finest = d.iter().filter(|v| **v == 0.0).count();
-            }
+    }
+    (sigma_finest, lambda_finest)
+}
+
+/// Apply `rule` to the detail coefficients held by `plan`.
+///
+/// `gains` are the [`highpass_gains`] of the plan's wavelet (only used with [`NoiseSigma::Known`]);
+/// `scratch` must hold at least as many values as the longest detail band (in the padded modes a coarser
+/// band can be longer than the finest one; a shorter scratch gives σ = 0 there). Never allocates.
+pub fn shrink(plan: &mut Dwt, rule: &ThresholdRule, gains: &[f64], scratch: &mut [f64]) -> ShrinkSummary {
+    let mut lambdas = [None; MAX_LEVELS];
+    let (sigma_finest, lambda_finest) = level_lambdas(plan, rule, gains, |_, d| median_abs(d, scratch), &mut lambdas);
+    apply_lambdas(plan, &lambdas, rule.kind);
+    let finest = plan.detail(1).unwrap_or(&[]);
+    let count_finest = finest.len();
+    let zeroed_finest = finest.iter().filter(|v| **v == 0.0).count();
+    ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest }
+}
+
+/// Threshold each detail level L of `plan` with `lambdas[L − 1]` (none: kept).
+pub(crate) fn apply_lambdas(plan: &mut Dwt, lambdas: &[Option<f64>], kind: ThresholdKind) {
+    for (li, lambda) in lambdas.iter().enumerate() {
+        if let (Some(lambda), Some(d)) = (lambda, plan.detail_mut(li + 1)) {
+            threshold(d, *lambda, kind);
         }
     }
-    ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest }
 }
 
 #[cfg(test)]

@@ -1,0 +1,204 @@
+//! The MAD medians `median(|d_L|)` of a sliding window's detail bands, maintained incrementally.
+//!
+//! [`crate::SlidingDwt`] reads the interior detail coefficients of level L of window `s` from the stream at
+//! positions `s + c_L + 2^L k`, so window `s + 2^L` has the same interior coefficients shifted by one: the
+//! oldest leaves, one new enters, and only the few near the window's edges differ otherwise. Per level and
+//! per phase `s mod 2^L` this module keeps the interior values sorted (a remove and an insert by binary search
+//! and one shift per window) in window order as well (to know which leaves), sorts only the edge values of
+//! each window, and takes the median of the union by a merge walk to the middle rank: O(edges + n/2)
+//! comparisons per level instead of a selection over all n coefficients.
+//!
+//! Values are compared as the bit patterns of `|d|` (non-negative, so the integer order is
+//! `f64::total_cmp`'s, also for infinities and NaN) and the result is that of [`crate::median_abs`] bit for
+//! bit: the median depends only on the multiset of values (checked in `tests/fast_estimate.rs` through the
+//! threshold summaries, and against [`crate::median_abs`] below).
+
+use std::ops::Range;
+
+/// Sentinel above every key (`|d|` bits are at most `0x7FFF_FFFF_FFFF_FFFF`).
+const TOP: u64 = u64::MAX;
+
+/// Sorted interior values of one phase of one level.
+#[derive(Debug, Clone)]
+struct Phase {
+    /// Interior keys, ascending, followed by [`TOP`].
+    sorted: Vec<u64>,
+    /// Interior keys in window order, a ring starting at `head`.
+    fifo: Vec<u64>,
+    head: usize,
+    /// Window start of the last update, if any since the last reset.
+    last_start: Option<usize>,
+}
+
+#[derive(Debug, Clone)]
+struct LevelMedian {
+    /// Detail outputs shared (shifted) between windows `2^L` apart, and `2^L − 1`.
+    interior: Range<usize>,
+    phase_mask: usize,
+    /// One per phase (none when the interior is empty).
+    phases: Vec<Phase>,
+    /// Sorted edge keys of the current window, followed by [`TOP`].
+    edges: Vec<u64>,
+}
+
+/// Incremental `median(|d_L|)` for levels `1..=levels()` of windows of one [`crate::SlidingDwt`].
+#[derive(Debug, Clone)]
+pub(crate) struct RunningMad {
+    levels: Vec<LevelMedian>,
+}
+
+#[inline]
+fn key(v: f64) -> u64 {
+    v.abs().to_bits()
+}
+
+impl RunningMad {
+    /// For levels `1..=interiors.len()`, with `interiors[L − 1]` the detail outputs of level L read from the
+    /// streams ([`crate::SlidingDwt`]) and `lens[L − 1]` the band lengths (allocates; nothing later does).
+    pub(crate) fn new(interiors: &[Range<usize>], lens: &[usize]) -> Self {
+        let levels = interiors
+            .iter()
+            .zip(lens)
+            .enumerate()
+            .map(|(li, (interior, &len))| {
+                let m = interior.len();
+                let n_phases = if m == 0 { 0 } else { 1usize << (li + 1).min(usize::BITS as usize - 2) };
+                let phase = Phase { sorted: vec![TOP; m + 1], fifo: vec![0; m], head: 0, last_start: None };
+                LevelMedian {
+                    interior: interior.clone(),
+                    phase_mask: (1usize << (li + 1).min(usize::BITS as usize - 2)) - 1,
+                    phases: vec![phase; n_phases],
+                    edges: vec![TOP; len - m + 1],
+                }
+            })
+            .collect();
+        RunningMad { levels }
+    }
+
+    /// Forget the interior values (on a gap: the next windows share nothing with the previous ones).
+    pub(crate) fn reset(&mut self) {
+        for l in &mut self.levels {
+            for p in &mut l.phases {
+                p.last_start = None;
+            }
+        }
+    }
+
+    /// `median(|d|)` of the detail band `d` of `level` (1 = finest) of the window starting at absolute sample
+    /// `start` (NumPy's mean of the two middle values for an even count; 0 for an empty band or a level
+    /// beyond those planned). To be called once per window and level, windows in order.
+    pub(crate) fn median_abs(&mut self, level: usize, d: &[f64], start: usize) -> f64 {
+        let Some(l) = level.checked_sub(1).and_then(|li| self.levels.get_mut(li)) else { return 0.0 };
+        let n = d.len();
+        if n == 0 || l.edges.len() + l.interior.len() != n + 1 {
+            return 0.0;
+        }
+        let interior = l.interior.clone();
+        let sorted: &[u64] = if interior.is_empty() {
+            &[TOP]
+        } else {
+            let p = &mut l.phases[start & l.phase_mask];
+            let step = l.phase_mask + 1;
+            let m = interior.len();
+            if p.last_start.is_some_and(|s| s.wrapping_add(step) == start) {
+                let old = p.fifo[p.head];
+                let new = key(d[interior.end - 1]);
+                p.fifo[p.head] = new;
+                p.head = if p.head + 1 == m { 0 } else { p.head + 1 };
+                replace(&mut p.sorted[..m], old, new);
+            } else {
+                for (o, &v) in p.fifo.iter_mut().zip(&d[interior.clone()]) {
+                    *o = key(v);
+                }
+                p.head = 0;
+                p.sorted[..m].copy_from_slice(&p.fifo);
+                p.sorted[..m].sort_unstable();
+            }
+            p.last_start = Some(start);
+            &p.sorted
+        };
+        let e = n - interior.len();
+        let edges = &mut l.edges[..e];
+        for (o, &v) in edges.iter_mut().zip(d[..interior.start].iter().chain(&d[interior.end..])) {
+            *o = key(v);
+        }
+        edges.sort_unstable();
+        let edges = &l.edges[..];
+        // Merge walk to the middle rank; both lists end in TOP, which is never taken before rank n.
+        let mid = n / 2;
+        let (mut i, mut j) = (0, 0);
+        let (mut prev, mut cur) = (0u64, 0u64);
+        for _ in 0..=mid {
+            prev = cur;
+            let (a, b) = (sorted[i], edges[j]);
+            let take_a = a <= b;
+            cur = if take_a { a } else { b };
+            i += take_a as usize;
+            j += !take_a as usize;
+        }
+        let upper = f64::from_bits(cur);
+        if n % 2 == 1 {
+            upper
+        } else {
+            0.5 * (f64::from_bits(prev) + upper)
+        }
+    }
+}
+
+/// Replace one occurrence of `old` (present) by `new` in the ascending `sorted`, keeping it ascending.
+fn replace(sorted: &mut [u64], old: u64, new: u64) {
+    let r = sorted.partition_point(|&x| x < old);
+    if new >= old {
+        let ins = r + 1 + sorted[r + 1..].partition_point(|&x| x < new);
+        sorted.copy_within(r + 1..ins, r);
+        sorted[ins - 1] = new;
+    } else {
+        let ins = sorted[..r].partition_point(|&x| x < new);
+        sorted.copy_within(ins..r, ins + 1);
+        sorted[ins] = new;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::threshold::median_abs;
+
+    /// Brute force: against the selection median of every window of a long series, for several interior
+    /// layouts and levels, with ties, signed zeros and a reset.
+    #[test]
+    fn running_median_equals_selection_median() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for (n, interior, level) in [(32, 3..29, 1), (16, 3..13, 2), (8, 3..5, 3), (4, 0..0, 4), (5, 1..4, 1)] {
+            for ties in [false, true] {
+                let step = 1usize << level;
+                // stream[u]: the interior value at absolute position u; window s reads stream[s + step k]
+                let stream: Vec<f64> =
+                    (0..(400 + step * n)).map(|_| if ties { (next() * 6.0).round() / 2.0 } else { next() }).collect();
+                let mut mad = RunningMad::new(
+                    &vec![0..0; level - 1].into_iter().chain([interior.clone()]).collect::<Vec<_>>(),
+                    &vec![n; level],
+                );
+                let mut scratch = vec![0.0; n];
+                let mut d = vec![0.0; n];
+                for s in 0..400 {
+                    if s == 200 {
+                        mad.reset();
+                    }
+                    for (k, o) in d.iter_mut().enumerate() {
+                        *o = if interior.contains(&k) { stream[s + step * k] } else { next() };
+                    }
+                    let got = mad.median_abs(level, &d, s);
+                    let expected = median_abs(&d, &mut scratch);
+                    assert_eq!(got.to_bits(), expected.to_bits(), "n={n} L={level} s={s} {d:?}");
+                }
+            }
+        }
+    }
+}
