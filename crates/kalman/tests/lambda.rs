@@ -1,8 +1,11 @@
 //! LAMBDA against brute force, Z unimodularity, the classic 3-D example.
 
 mod common;
+#[path = "common/lambda_v1.rs"]
+mod lambda_v1;
 
 use common::inverse;
+use lambda_v1::LambdaV1;
 
 use proptest::prelude::*;
 use rtkwave_kalman::faer::Mat;
@@ -260,4 +263,72 @@ fn success_rates_monte_carlo() {
     assert!((boot - ps).abs() < 4.0 * sigma, "bootstrapping {boot} vs P_s,IB {ps} (sigma {sigma})");
     // ILS ≥ bootstrapping in probability; after decorrelation the two are close (here within a few samples).
     assert!(ils > boot - 3.0 * sigma && ils > ps - 4.0 * sigma, "ILS {ils} vs bootstrapping {boot}");
+}
+
+/// A GNSS-like float solution: Q = G Gᵀ σ² + diag(δ) with G a random DD geometry in cycles per metre, and
+/// â = integers + C ξ (C Cᵀ = Q): strongly correlated, the regime the reduction is for.
+fn gnss_problem(n: usize, seed: u64, sigma_m: f64) -> (Vec<f64>, Mat<f64>) {
+    let mut rng = common::Rng::new(seed);
+    let los: Vec<[f64; 3]> = (0..=n)
+        .map(|_| {
+            let az = rng.uniform() * core::f64::consts::TAU;
+            let el = 0.2 + rng.uniform() * 1.3;
+            [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()]
+        })
+        .collect();
+    let wl = |i: usize| if i % 2 == 0 { common::L1_M } else { common::L2_M };
+    let g = Mat::from_fn(n, 3, |i, k| (los[i + 1][k] - los[0][k]) / wl(i));
+    let mut q = &g * g.transpose() * (sigma_m * sigma_m);
+    for i in 0..n {
+        q[(i, i)] += 1e-3 * (1.0 + rng.uniform());
+    }
+    let c = q.as_ref().llt(rtkwave_kalman::faer::Side::Lower).unwrap().L().to_owned();
+    let xi: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let a = (0..n)
+        .map(|i| (rng.uniform() * 200.0 - 100.0).round() + (0..=i).map(|k| c[(i, k)] * xi[k]).sum::<f64>())
+        .collect();
+    (a, q)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
+
+    /// The rewritten solver reproduces the previous implementation bit for bit: same reduced factors and Z,
+    /// same candidates, squared norms, ratio and bootstrapped success rate, on GNSS-like problems of up to 32
+    /// ambiguities (beyond brute force) and on the generic small ones.
+    #[test]
+    fn identical_to_the_previous_implementation(seed in any::<u64>(), n in 2usize..=32, sigma_cm in 1u32..40) {
+        let (a, q) = gnss_problem(n, seed, f64::from(sigma_cm) * 0.01);
+        let mut new = Lambda::with_capacity(32, 1_000_000);
+        let mut old = LambdaV1::with_capacity(32, 1_000_000);
+        let (sn, so) = (new.solve(&a, q.as_ref()), old.solve(&a, q.as_ref()));
+        prop_assert_eq!(sn.is_ok(), so.is_ok());
+        let (Ok(sn), Ok(so)) = (sn, so) else { return Ok(()) };
+        prop_assert_eq!(new.best(), old.best());
+        prop_assert_eq!(new.second(), old.second());
+        prop_assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits());
+        prop_assert_eq!(sn.squared_norms[1].to_bits(), so.squared_norms[1].to_bits());
+        prop_assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits());
+        prop_assert_eq!(sn.bootstrap_success_rate.to_bits(), so.bootstrap_success_rate.to_bits());
+        prop_assert_eq!(sn.iterations, so.iterations);
+        prop_assert_eq!(new.conditional_variances(), old.conditional_variances());
+        let z = new.z_matrix();
+        for i in 0..n {
+            for j in 0..n {
+                prop_assert_eq!(z[(i, j)], old.z_entry(i, j));
+            }
+        }
+    }
+
+    #[test]
+    fn identical_to_the_previous_implementation_small((a, q) in spd_strategy()) {
+        let mut new = Lambda::with_capacity(4, 1_000_000);
+        let mut old = LambdaV1::with_capacity(4, 1_000_000);
+        let (sn, so) = (new.solve(&a, q.as_ref()).unwrap(), old.solve(&a, q.as_ref()).unwrap());
+        prop_assert_eq!(new.best(), old.best());
+        prop_assert_eq!(new.second(), old.second());
+        prop_assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits());
+        prop_assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits());
+        prop_assert_eq!(sn.bootstrap_success_rate.to_bits(), so.bootstrap_success_rate.to_bits());
+    }
 }
