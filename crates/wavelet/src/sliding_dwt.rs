@@ -55,6 +55,12 @@ struct Level {
     bands: [Band; 2],
     /// Approximation of the current window at this level (the next level's input).
     approx: Vec<f64>,
+    /// The parts of the extended input the window-computed outputs read: `ext[..head]` and `ext[tail]`.
+    head: usize,
+    tail: Range<usize>,
+    /// For the modes whose extension only copies input samples (all but zero and smooth), the input index of
+    /// each of those extended samples (`head` ones, then the tail's), so that extending is a plain gather.
+    gather: Option<Vec<u32>>,
 }
 
 /// Sliding multi-level DWT for windows of one [`Dwt`] plan's length, wavelet, mode and depth.
@@ -96,6 +102,40 @@ fn interior_outputs(inputs: (isize, isize), o: isize, taps: &Range<usize>, k_len
     first as usize..last as usize + 1
 }
 
+/// `out[i] = Σ_j h[j] · ext[w_start + 2(k0 + i) + len − 1 − j]` (j ascending, as [`dot_reversed`], so
+/// bit-identical to it), with the dot product unrolled for the usual numbers of non-zero taps.
+fn edge_dots(h: &[f64], ext: &[f64], w_start: usize, k0: usize, out: &mut [f64]) {
+    #[inline(always)]
+    fn fixed<const N: usize>(h: &[f64], ext: &[f64], w_start: usize, k0: usize, out: &mut [f64]) {
+        let Ok(h) = <&[f64; N]>::try_from(h) else { return };
+        for (i, o) in out.iter_mut().enumerate() {
+            let at = w_start + 2 * (k0 + i);
+            let Some(Ok(w)) = ext.get(at..at + N).map(<&[f64; N]>::try_from) else { return };
+            let mut acc = 0.0;
+            for t in 0..N {
+                acc += h[t] * w[N - 1 - t];
+            }
+            *o = acc;
+        }
+    }
+    match h.len() {
+        2 => fixed::<2>(h, ext, w_start, k0, out),
+        4 => fixed::<4>(h, ext, w_start, k0, out),
+        6 => fixed::<6>(h, ext, w_start, k0, out),
+        8 => fixed::<8>(h, ext, w_start, k0, out),
+        10 => fixed::<10>(h, ext, w_start, k0, out),
+        12 => fixed::<12>(h, ext, w_start, k0, out),
+        16 => fixed::<16>(h, ext, w_start, k0, out),
+        20 => fixed::<20>(h, ext, w_start, k0, out),
+        len => {
+            for (i, o) in out.iter_mut().enumerate() {
+                let at = w_start + 2 * (k0 + i);
+                *o = ext.get(at..at + len).map_or(0.0, |w| dot_reversed(h, w));
+            }
+        }
+    }
+}
+
 impl SlidingDwt {
     /// Streams and scratch for windows of `plan.signal_len()` samples (allocates; nothing later does).
     pub fn new(plan: &Dwt) -> Self {
@@ -129,12 +169,48 @@ impl SlidingDwt {
             inputs =
                 if a_interior.is_empty() { (0, -1) } else { (a_interior.start as isize, a_interior.end as isize - 1) };
             in_lead = bands[0].lead;
-            levels.push(Level { n_in, k_len, c: c_l, step: dil * 2, bands, approx: vec![0.0; k_len] });
+            levels.push(Level {
+                n_in,
+                k_len,
+                c: c_l,
+                step: dil * 2,
+                bands,
+                approx: vec![0.0; k_len],
+                head: 0,
+                tail: 0..0,
+                gather: None,
+            });
             max_ext = max_ext.max(extended_len(k_len, f));
             c = c_l;
             n_in = k_len;
         }
         let streamed = levels.iter().rposition(|l| l.bands.iter().any(|b| !b.interior.is_empty())).map_or(0, |i| i + 1);
+        for (li, level) in levels.iter_mut().enumerate() {
+            let interior = |b: usize| if li < streamed { level.bands[b].interior.clone() } else { 0..0 };
+            // Outputs computed from the window: k < left (for some band) and k ≥ right; the extension is only
+            // needed under them.
+            let (int_a, int_d) = (interior(0), interior(1));
+            let first = |r: &Range<usize>| if r.is_empty() { level.k_len } else { r.start };
+            let end = |r: &Range<usize>| if r.is_empty() { 0 } else { r.end };
+            let left = first(&int_a).max(first(&int_d));
+            let right = end(&int_a).min(end(&int_d)).max(left);
+            let n_ext = extended_len(level.k_len, f);
+            level.head = (2 * left + f).saturating_sub(2).min(n_ext);
+            level.tail = (2 * right).min(n_ext).max(level.head)..n_ext;
+            let copies = matches!(
+                mode,
+                Mode::Periodization | Mode::Periodic | Mode::Symmetric | Mode::Reflect | Mode::Constant
+            );
+            if copies && level.n_in > 0 && level.n_in <= u32::MAX as usize {
+                // Extending the probe signal x[i] = i yields the source index of every extended sample.
+                let probe: Vec<f64> = (0..level.n_in).map(|i| i as f64).collect();
+                let mut ext = vec![0.0; n_ext];
+                extend_range(&probe, f, mode, &mut ext, 0..level.head);
+                extend_range(&probe, f, mode, &mut ext, level.tail.clone());
+                let idx = ext[..level.head].iter().chain(&ext[level.tail.clone()]).map(|&v| v as u32).collect();
+                level.gather = Some(idx);
+            }
+        }
         // Ring sizes: from the newest value computed to the oldest one still read, by a window (its first interior
         // output) or by the next level's stream update. Offsets relative to the newest sample t.
         let mut oldest_read = vec![[0isize; 2]; streamed + 1];
@@ -271,37 +347,36 @@ impl SlidingDwt {
             let k_len = level.k_len;
             let streamed = li < self.streamed;
             let interior = |b: usize| if streamed { level.bands[b].interior.clone() } else { 0..0 };
-            // Outputs computed from the window: k < left (for some band) and k ≥ right; the extension is only
-            // needed under them.
             let (int_a, int_d) = (interior(0), interior(1));
-            let first = |r: &Range<usize>| if r.is_empty() { k_len } else { r.start };
-            let end = |r: &Range<usize>| if r.is_empty() { 0 } else { r.end };
-            let left = first(&int_a).max(first(&int_d));
-            let right = end(&int_a).min(end(&int_d)).max(left);
             let ext = &mut self.ext[..extended_len(k_len, f)];
-            let n_ext = ext.len();
-            let head = (2 * left + f).saturating_sub(2).min(n_ext);
-            extend_range(&input[..level.n_in], f, self.mode, ext, 0..head);
-            extend_range(&input[..level.n_in], f, self.mode, ext, (2 * right).min(n_ext).max(head)..n_ext);
+            let input = &input[..level.n_in];
+            match &level.gather {
+                Some(idx) => {
+                    let (head, tail) = ext.split_at_mut(level.tail.start);
+                    let targets = head[..level.head].iter_mut().chain(&mut tail[..level.tail.len()]);
+                    for (e, &i) in targets.zip(idx) {
+                        *e = input[i as usize];
+                    }
+                }
+                None => {
+                    extend_range(input, f, self.mode, ext, 0..level.head);
+                    extend_range(input, f, self.mode, ext, level.tail.clone());
+                }
+            }
             let ext = &*ext;
             let (approx, bands) = (&mut level.approx, &level.bands);
             let Some(detail) = plan.detail_mut(li + 1) else { continue };
             for (band, inner, out) in [(&bands[0], int_a, &mut approx[..]), (&bands[1], int_d, detail)] {
-                let (h, w_range) = (&band.h[band.taps.clone()], f - band.taps.end..f - band.taps.start);
-                let from_window = |k: usize| dot_reversed(h, &ext[2 * k..2 * k + f][w_range.clone()]);
+                let (h, w_start) = (&band.h[band.taps.clone()], f - band.taps.end);
                 let (lo_end, hi_start) = if inner.is_empty() { (k_len, k_len) } else { (inner.start, inner.end) };
-                for (k, o) in out[..lo_end].iter_mut().enumerate() {
-                    *o = from_window(k);
-                }
+                edge_dots(h, ext, w_start, 0, &mut out[..lo_end]);
                 let (stream, mask, step) = (&band.stream[..], band.mask, level.step);
                 let mut u = s.wrapping_add(level.c + step * lo_end);
                 for o in out[lo_end..hi_start].iter_mut() {
                     *o = stream[u & mask];
                     u = u.wrapping_add(step);
                 }
-                for (k, o) in out.iter_mut().enumerate().skip(hi_start) {
-                    *o = from_window(k);
-                }
+                edge_dots(h, ext, w_start, hi_start, &mut out[hi_start..]);
             }
         }
         if let Some(last) = self.levels.last() {
