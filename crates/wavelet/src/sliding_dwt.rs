@@ -197,10 +197,8 @@ impl SlidingDwt {
             let n_ext = extended_len(level.k_len, f);
             level.head = (2 * left + f).saturating_sub(2).min(n_ext);
             level.tail = (2 * right).min(n_ext).max(level.head)..n_ext;
-            let copies = matches!(
-                mode,
-                Mode::Periodization | Mode::Periodic | Mode::Symmetric | Mode::Reflect | Mode::Constant
-            );
+            let copies =
+                matches!(mode, Mode::Periodization | Mode::Periodic | Mode::Symmetric | Mode::Reflect | Mode::Constant);
             if copies && level.n_in > 0 && level.n_in <= u32::MAX as usize {
                 // Extending the probe signal x[i] = i yields the source index of every extended sample.
                 let probe: Vec<f64> = (0..level.n_in).map(|i| i as f64).collect();
@@ -352,9 +350,11 @@ impl SlidingDwt {
             let input = &input[..level.n_in];
             match &level.gather {
                 Some(idx) => {
-                    let (head, tail) = ext.split_at_mut(level.tail.start);
-                    let targets = head[..level.head].iter_mut().chain(&mut tail[..level.tail.len()]);
-                    for (e, &i) in targets.zip(idx) {
+                    let (idx_head, idx_tail) = idx.split_at(level.head.min(idx.len()));
+                    for (e, &i) in ext[..level.head].iter_mut().zip(idx_head) {
+                        *e = input[i as usize];
+                    }
+                    for (e, &i) in ext[level.tail.clone()].iter_mut().zip(idx_tail) {
                         *e = input[i as usize];
                     }
                 }
