@@ -20,9 +20,14 @@
 //!
 //! * forward: [`SlidingDwt`] reads every coefficient whose inputs lie inside the window from undecimated
 //!   streams extended by one value per band and level per sample, and computes from the window only the few
-//!   near its edges (rbio3.5, τ = 64, 4 levels, periodization: 30 of 120 outputs); bit-identical to
-//!   [`Dwt::forward`];
-//! * thresholds: [`shrink`] as before (the MAD medians need every detail coefficient; selection, not sorting);
+//!   near its edges (rbio3.5, τ = 64, 4 levels, periodization: 30 of 120 outputs), over an extension built by
+//!   a precomputed gather, with dot products unrolled per tap count; bit-identical to [`Dwt::forward`];
+//! * thresholds: the MAD median of each level from `RunningMad` (private module `running_mad`): the interior detail
+//!   coefficients are those of the window `2^L` samples earlier shifted by one, so they are kept sorted per
+//!   phase (one remove and one insert per window) and merged with the few sorted edge coefficients up to the
+//!   middle rank; the thresholds are then applied only to the coefficients the inverse form reads (and
+//!   counted on the finest band for the summary); the full band is thresholded only when
+//!   [`SlidingEstimator::last_reconstruction`] asks for it;
 //! * inverse: only the newest sample (or the linear extrapolation), a fixed sparse linear form of the
 //!   thresholded coefficients ([`PointSynthesis`], 20 terms in that configuration) instead of the full inverse.
 //!
@@ -30,22 +35,28 @@
 //! agree to 1e-12 × (1 + max|x|) for every wavelet, boundary mode, window mode, rule, τ ∈ {4 … 64} and depth
 //! (observed: ≤ 5e-14), and the threshold summaries bit for bit.
 //!
-//! Instructions per update (valgrind callgrind, inclusive cost of `push` averaged over 10 000 updates of
-//! `examples/push_count.rs`; before = the full forward + inverse of commit 13235af):
+//! Instructions per update (valgrind callgrind: total of `examples/push_count.rs` with 10 000 updates minus
+//! that with 0, divided by 10 000, so ≈ 100 instructions of the example's own sample generation included;
+//! "full" = the full forward + inverse of commit 13235af, "streams" = commit 3c33ed9 (streams, point form,
+//! selection medians), "now" = incremental medians, lazy thresholds, gathered extension):
 //!
 //! | configuration                                                  | τ = 4  | 8      | 16     | 32     | 64     |
 //! |----------------------------------------------------------------|--------|--------|--------|--------|--------|
-//! | default (rbio3.5, 4 levels, periodization, level-dep. soft), before | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
-//! | same, after                                                    | 4 202  | 5 088  | 6 657  | 9 170  | 12 428 |
-//! | paper rule (bior3.5, 1 level, periodization, hard), before     | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
-//! | same, after                                                    | 1 584  | 2 198  | 2 892  | 3 842  | 4 901  |
-//! | default but symmetric boundary, before                         | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
-//! | same, after                                                    | 14 544 | 15 101 | 18 600 | 21 138 | 24 306 |
+//! | default (rbio3.5, 4 levels, periodization, level-dep. soft), full | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
+//! | same, streams                                                  | 4 337  | 5 223  | 6 791  | 9 302  | 12 556 |
+//! | same, now                                                      | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
+//! | paper rule (bior3.5, 1 level, periodization, hard), full       | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
+//! | same, streams                                                  | 1 719  | 2 333  | 3 027  | 3 976  | 5 034  |
+//! | same, now                                                      | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
+//! | default but symmetric boundary, full                           | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
+//! | same, streams                                                  | 14 663 | 15 219 | 18 718 | 21 254 | 24 417 |
+//! | same, now                                                      | 8 022  | 8 392  | 9 655  | 11 385 | 13 599 |
 //!
 //! The causal/hold form costs the same as the paper form (± 10 instructions). Simulated branch mispredictions
-//! per update (`--branch-sim=yes`), default configuration, τ = 64: 222 before, 103 after. What remains there:
-//! the coefficients near the window's edges (≈ 43 %), the MAD medians (≈ 23 %), the rest of the thresholding
-//! (≈ 12 %), the stream updates (≈ 8 %), the extension under the edges (≈ 7 %), the newest-sample form (3 %).
+//! per update (`--branch-sim=yes`), default configuration, τ = 64: 222 full, 103 streams, 89 now. What remains
+//! there (of ≈ 9 300): the forward transform ≈ 53 % (edge dot products 24 %, the rest the extension gather,
+//! the interior reads from the streams and the per-level set-up), the MAD medians ≈ 25 % (edge sorts, merge
+//! walks, the sorted-phase updates), the stream updates ≈ 11 %, the newest-sample form ≈ 5 %.
 
 use crate::error::WaveletError;
 use crate::mode::Mode;

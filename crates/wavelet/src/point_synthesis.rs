@@ -89,7 +89,7 @@ impl PointSynthesis {
 
     /// Value of the form for the plan's coefficients thresholded on the fly: those of detail level L with
     /// `lambdas[L − 1]` ([`shrink_value`]; `None` or a missing entry: kept). The same as thresholding the plan
-    /// with [`crate::threshold`] and then [`PointSynthesis::evaluate`], bit for bit, reading only the terms.
+    /// with [`crate::threshold()`] and then [`PointSynthesis::evaluate`], bit for bit, reading only the terms.
     pub fn evaluate_shrunk(&self, plan: &Dwt, lambdas: &[Option<f64>], kind: ThresholdKind) -> f64 {
         let mut sum = dot(&self.approx, plan.approx());
         for (level, weights) in self.details.iter().enumerate() {
