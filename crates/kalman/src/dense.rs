@@ -51,12 +51,12 @@ impl Buf {
         Self { data: vec![0.0; stride * cols_max.max(1)], stride, cols_max: cols_max.max(1) }
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn rows_max(&self) -> usize {
         self.stride
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn cols_max(&self) -> usize {
         self.cols_max
     }
@@ -73,17 +73,17 @@ impl Buf {
         MatMut::from_column_major_slice_with_stride_mut(&mut self.data, rows, cols, self.stride)
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn get(&self, i: usize, j: usize) -> f64 {
         self.data[i + j * self.stride]
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn set(&mut self, i: usize, j: usize, v: f64) {
         self.data[i + j * self.stride] = v;
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn add(&mut self, i: usize, j: usize, v: f64) {
         self.data[i + j * self.stride] += v;
     }
@@ -101,20 +101,20 @@ impl Buf {
     }
 
     /// Column `j`, rows `0..rows`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn col(&self, j: usize, rows: usize) -> &[f64] {
         &self.data[j * self.stride..j * self.stride + rows]
     }
 
     /// Mutable column `j`, rows `0..rows`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn col_mut(&mut self, j: usize, rows: usize) -> &mut [f64] {
         &mut self.data[j * self.stride..j * self.stride + rows]
     }
 
     /// Rows `rows` of column `dst` (mutable) and of column `src` (shared), `dst != src`: the pair a column
     /// operation `col_dst ← col_dst ± μ col_src` needs, as slices (the loop then vectorises).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn col_pair(&mut self, dst: usize, src: usize, rows: std::ops::Range<usize>) -> (&mut [f64], &[f64]) {
         debug_assert_ne!(dst, src);
         let s = self.stride;

@@ -45,8 +45,22 @@ pub struct IlsSummary {
 }
 
 /// Bootstrapped success rate P_s = Π_i (2Φ(1/(2√d_i)) − 1) for conditional variances d_i (cycles²).
+///
+/// A factor with 1/(2√d_i) > 9 (d_i < 3.1e-3 cycles²) is exactly 1 in f64 (2Φ(9) − 1 = 1 − 2.3e-19, and
+/// 1 − Φ(x) < 2⁻⁵⁴ already from x ≈ 8.3), so it is not evaluated: the result is bit for bit the full
+/// product.
 pub fn bootstrap_success_rate(conditional_variances: &[f64]) -> f64 {
-    conditional_variances.iter().map(|&d| 2.0 * normal_cdf(0.5 / d.sqrt()) - 1.0).product()
+    conditional_variances
+        .iter()
+        .map(|&d| {
+            let x = 0.5 / d.sqrt();
+            if x > 9.0 {
+                1.0
+            } else {
+                2.0 * normal_cdf(x) - 1.0
+            }
+        })
+        .product()
 }
 
 /// LAMBDA solver with preallocated buffers.
@@ -59,7 +73,9 @@ pub struct Lambda {
     z: Buf,
     w: Buf,
     zhat: Vec<f64>,
-    s: Buf,
+    /// Search: S row-major (row k holds the partial sums of level k), and L row-major (row k = L[k, ..k]).
+    s: Vec<f64>,
+    lrow: Vec<f64>,
     dist: Vec<f64>,
     zb: Vec<f64>,
     zc: Vec<f64>,
@@ -80,7 +96,8 @@ impl Lambda {
             z: Buf::new(n, n),
             w: Buf::new(n, n),
             zhat: vec![0.0; n],
-            s: Buf::new(n, n),
+            s: vec![0.0; n * n],
+            lrow: vec![0.0; n * n],
             dist: vec![0.0; n],
             zb: vec![0.0; n],
             zc: vec![0.0; n],
@@ -123,20 +140,7 @@ impl Lambda {
         check_finite("LAMBDA a_hat", a_hat)?;
         crate::dense::check_finite_view("LAMBDA Q_a", q)?;
         self.n = n;
-        ltdl(q, &mut self.l, &mut self.d)?;
-        self.reduction();
-        // ẑ = Zᵀ â.
-        for j in 0..n {
-            self.zhat[j] = (0..n).map(|i| self.z.get(i, j) * a_hat[i]).sum();
-        }
-        let (norms, iterations) = self.search()?;
-        // ǎ = Z⁻ᵀ ž.
-        for c in 0..2 {
-            for i in 0..n {
-                let v: f64 = (0..n).map(|k| self.w.get(i, k) * self.cand.get(k, c)).sum();
-                self.fixed.set(i, c, v.round());
-            }
-        }
+        let (norms, iterations) = self.run(a_hat, q)?;
         let ratio = if norms[0] > 0.0 { (norms[1] / norms[0]).min(RATIO_MAX) } else { RATIO_MAX };
         Ok(IlsSummary {
             n,
@@ -182,7 +186,48 @@ impl Lambda {
         self.l.view(self.n, self.n)
     }
 
+    /// LᵀDL, reduction, search and back-transformation; the AVX2 instantiation when the CPU has it (the
+    /// same operations in the same order: bit-identical results, `floor` becomes one instruction).
+    fn run(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of `run_avx2`.
+            return unsafe { self.run_avx2(a_hat, q) };
+        }
+        self.run_inline(a_hat, q)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
+        self.run_inline(a_hat, q)
+    }
+
+    #[inline(always)]
+    fn run_inline(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
+        let n = self.n;
+        ltdl(q, &mut self.l, &mut self.d, &mut self.s)?;
+        self.reduction();
+        // ẑ = Zᵀ â.
+        for j in 0..n {
+            self.zhat[j] = self.z.col(j, n).iter().zip(a_hat).map(|(z, a)| z * a).sum();
+        }
+        let (norms, iterations) = self.search()?;
+        // ǎ = Z⁻ᵀ ž.
+        let ldw = self.w.rows_max();
+        let wd = self.w.as_slice();
+        for c in 0..2 {
+            for i in 0..n {
+                let cand = self.cand.col(c, n);
+                let v: f64 = (0..n).map(|k| wd[i + k * ldw] * cand[k]).sum();
+                self.fixed.set(i, c, v.round());
+            }
+        }
+        Ok((norms, iterations))
+    }
+
     /// Integer Gauss transformation making |L_ij| ≤ ½ (column j, pivot row i > j).
+    #[inline(always)]
     fn gauss(&mut self, i: usize, j: usize) {
         let n = self.n;
         let mu = (self.l.get(i, j) + 0.5).floor();
@@ -204,32 +249,39 @@ impl Lambda {
     }
 
     /// Permutes j and j+1, updating L and D (de Jonge & Tiberius 1996, eqs. 3.19–3.21).
+    #[inline(always)]
     fn perm(&mut self, j: usize, del: f64) {
         let n = self.n;
-        let l10 = self.l.get(j + 1, j);
+        let ld = self.l.rows_max();
+        let l = self.l.as_mut_slice();
+        assert!(j + 1 < n && (n - 1) * (ld + 1) < l.len(), "perm: out of bounds");
+        let lp = l.as_mut_ptr();
+        // SAFETY (all raw accesses below): row and column indices are < n, so every index is at most
+        // (n − 1)(ld + 1), in bounds (asserted above).
+        let at = |i: usize, c: usize| i + c * ld;
+        let l10 = unsafe { *lp.add(at(j + 1, j)) };
         let eta = self.d[j] / del;
         let lam = self.d[j + 1] * l10 / del;
         self.d[j] = eta * self.d[j + 1];
         self.d[j + 1] = del;
         for k in 0..j {
-            let a0 = self.l.get(j, k);
-            let a1 = self.l.get(j + 1, k);
-            self.l.set(j, k, -l10 * a0 + a1);
-            self.l.set(j + 1, k, eta * a0 + lam * a1);
+            unsafe {
+                let a0 = *lp.add(at(j, k));
+                let a1 = *lp.add(at(j + 1, k));
+                *lp.add(at(j, k)) = -l10 * a0 + a1;
+                *lp.add(at(j + 1, k)) = eta * a0 + lam * a1;
+            }
         }
-        self.l.set(j + 1, j, lam);
+        unsafe { *lp.add(at(j + 1, j)) = lam };
         for k in (j + 2)..n {
-            let a = self.l.get(k, j);
-            self.l.set(k, j, self.l.get(k, j + 1));
-            self.l.set(k, j + 1, a);
+            unsafe { core::ptr::swap(lp.add(at(k, j)), lp.add(at(k, j + 1))) };
         }
-        for k in 0..n {
-            let a = self.z.get(k, j);
-            self.z.set(k, j, self.z.get(k, j + 1));
-            self.z.set(k, j + 1, a);
-            let b = self.w.get(k, j);
-            self.w.set(k, j, self.w.get(k, j + 1));
-            self.w.set(k, j + 1, b);
+        for m in [&mut self.z, &mut self.w] {
+            let ldm = m.rows_max();
+            let (cj, cj1) = m.as_mut_slice().split_at_mut((j + 1) * ldm);
+            for (a, b) in cj[j * ldm..j * ldm + n].iter_mut().zip(&mut cj1[..n]) {
+                core::mem::swap(a, b);
+            }
         }
     }
 
@@ -238,6 +290,7 @@ impl Lambda {
     /// revisited instead of restarting from the end (symmetric pivoting); a final pass size-reduces every
     /// L_ij. The result satisfies the same conditions as the LAMBDA reduction of de Jonge & Tiberius (1996):
     /// |L_ij| ≤ ½ and D_k + L²_{k+1,k} D_{k+1} ≥ D_{k+1} − 1e-6 for every k. Z, Z⁻ᵀ start from the identity.
+    #[inline(always)]
     fn reduction(&mut self) {
         let n = self.n;
         self.z.zero(n, n);
@@ -272,41 +325,65 @@ impl Lambda {
     }
 
     /// MLAMBDA search for the two best candidates (in z space); returns sorted norms and iterations.
+    ///
+    /// The partial sums S and the rows of L are kept row-major, so that descending one level updates one
+    /// contiguous row: S[k, ..=k] = S[k+1, ..=k] + (z_{k+1} − ẑ_{k+1|K}) L[k+1, ..=k].
+    #[inline(always)]
     fn search(&mut self) -> Result<([f64; 2], usize)> {
         let n = self.n;
         let sgn = |x: f64| if x <= 0.0 { -1.0 } else { 1.0 };
-        self.s.zero(n, n);
+        let ldl = self.l.rows_max();
+        {
+            let (lr, l) = (&mut self.lrow[..n * n], self.l.as_slice());
+            for k in 0..n {
+                for i in 0..k {
+                    lr[k * n + i] = l[k + i * ldl];
+                }
+            }
+        }
+        let s = &mut self.s[..n * n];
+        s[(n - 1) * n..].fill(0.0);
+        let lrow = &self.lrow[..n * n];
+        let (d, dist, zb, zc, step, zhat) = (
+            &self.d[..n],
+            &mut self.dist[..n],
+            &mut self.zb[..n],
+            &mut self.zc[..n],
+            &mut self.step[..n],
+            &self.zhat[..n],
+        );
         let mut norms = [f64::INFINITY; 2];
         let mut found = 0usize;
         let mut imax = 0usize;
         let mut maxdist = f64::INFINITY;
         let mut k = n - 1;
-        self.dist[k] = 0.0;
-        self.zb[k] = self.zhat[k];
-        self.zc[k] = (self.zb[k] + 0.5).floor();
-        let mut y = self.zb[k] - self.zc[k];
-        self.step[k] = sgn(y);
+        dist[k] = 0.0;
+        zb[k] = zhat[k];
+        zc[k] = (zb[k] + 0.5).floor();
+        let mut y = zb[k] - zc[k];
+        step[k] = sgn(y);
         let mut it = 0usize;
         let mut done = false;
         while it < self.max_iterations {
             it += 1;
-            let newdist = self.dist[k] + y * y / self.d[k];
+            let newdist = dist[k] + y * y / d[k];
             if newdist < maxdist {
                 if k != 0 {
                     k -= 1;
-                    self.dist[k] = newdist;
-                    let dz = self.zc[k + 1] - self.zb[k + 1];
-                    for i in 0..=k {
-                        let v = self.s.get(k + 1, i) + dz * self.l.get(k + 1, i);
-                        self.s.set(k, i, v);
+                    dist[k] = newdist;
+                    let dz = zc[k + 1] - zb[k + 1];
+                    let (sk, sk1) = s[k * n..(k + 2) * n].split_at_mut(n);
+                    let lk1 = &lrow[(k + 1) * n..(k + 1) * n + k + 1];
+                    for ((a, b), l) in sk[..=k].iter_mut().zip(&sk1[..=k]).zip(lk1) {
+                        *a = b + dz * l;
                     }
-                    self.zb[k] = self.zhat[k] + self.s.get(k, k);
-                    self.zc[k] = (self.zb[k] + 0.5).floor();
-                    y = self.zb[k] - self.zc[k];
-                    self.step[k] = sgn(y);
+                    zb[k] = zhat[k] + sk[k];
+                    zc[k] = (zb[k] + 0.5).floor();
+                    y = zb[k] - zc[k];
+                    step[k] = sgn(y);
                 } else {
                     if found < 2 {
-                        self.cand.col_mut(found, n).copy_from_slice(&self.zc[..n]);
+                        self.cand.col_mut(found, n).copy_from_slice(zc);
                         norms[found] = newdist;
                         found += 1;
                         if found == 2 {
@@ -314,14 +391,14 @@ impl Lambda {
                             maxdist = norms[imax];
                         }
                     } else if newdist < norms[imax] {
-                        self.cand.col_mut(imax, n).copy_from_slice(&self.zc[..n]);
+                        self.cand.col_mut(imax, n).copy_from_slice(zc);
                         norms[imax] = newdist;
                         imax = if norms[0] > norms[1] { 0 } else { 1 };
                         maxdist = norms[imax];
                     }
-                    self.zc[0] += self.step[0];
-                    y = self.zb[0] - self.zc[0];
-                    self.step[0] = -self.step[0] - sgn(self.step[0]);
+                    zc[0] += step[0];
+                    y = zb[0] - zc[0];
+                    step[0] = -step[0] - sgn(step[0]);
                 }
             } else {
                 if k == n - 1 {
@@ -329,9 +406,9 @@ impl Lambda {
                     break;
                 }
                 k += 1;
-                self.zc[k] += self.step[k];
-                y = self.zb[k] - self.zc[k];
-                self.step[k] = -self.step[k] - sgn(self.step[k]);
+                zc[k] += step[k];
+                y = zb[k] - zc[k];
+                step[k] = -step[k] - sgn(step[k]);
             }
         }
         if !done || found < 2 {
@@ -351,19 +428,23 @@ impl Lambda {
 
 /// Lᵀ D L factorisation Q = Lᵀ diag(d) L (L unit lower triangular), from the last row up
 /// (de Jonge & Tiberius 1996, §3.3). Uses the symmetric part of `q`.
-pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut Buf, d: &mut [f64]) -> Result<()> {
+///
+/// Worked row-major in `scratch` (n² values; row j of L is contiguous, so the updates
+/// L[j, ..=j] −= (L_ij L[i, ..=j]) d_i run as vector operations), then stored column-major in `l`.
+#[inline(always)]
+pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut Buf, d: &mut [f64], scratch: &mut [f64]) -> Result<()> {
     let n = q.nrows();
-    // Work in the lower triangle of l: A = sym(Q).
+    let a = &mut scratch[..n * n];
+    // A = sym(Q), lower triangle, row-major.
     for j in 0..n {
         for i in j..n {
-            l.set(i, j, 0.5 * (q[(i, j)] + q[(j, i)]));
-        }
-        for i in 0..j {
-            l.set(i, j, 0.0);
+            a[i * n + j] = 0.5 * (q[(i, j)] + q[(j, i)]);
         }
     }
     for i in (0..n).rev() {
-        let di = l.get(i, i);
+        let (head, rest) = a.split_at_mut(i * n);
+        let row_i = &mut rest[..n];
+        let di = row_i[i];
         if !(di > 0.0) || !di.is_finite() {
             return Err(KalmanError::NotPositiveDefinite {
                 matrix: "ambiguity covariance Q_a (LtDL)",
@@ -372,17 +453,25 @@ pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut Buf, d: &mut [f64]) -> Result<()>
             });
         }
         d[i] = di;
-        for j in 0..i {
-            let v = l.get(i, j) / di;
-            l.set(i, j, v);
+        for v in &mut row_i[..i] {
+            *v /= di;
         }
-        l.set(i, i, 1.0);
+        row_i[i] = 1.0;
         for j in 0..i {
-            let lij = l.get(i, j);
-            for k in 0..=j {
-                let v = l.get(j, k) - lij * l.get(i, k) * di;
-                l.set(j, k, v);
+            let lij = row_i[j];
+            for (x, y) in head[j * n..j * n + j + 1].iter_mut().zip(&row_i[..=j]) {
+                *x -= lij * y * di;
             }
+        }
+    }
+    let ld = l.rows_max();
+    let l = l.as_mut_slice();
+    for j in 0..n {
+        for i in 0..j {
+            l[i + j * ld] = 0.0;
+        }
+        for i in j..n {
+            l[i + j * ld] = a[i * n + j];
         }
     }
     Ok(())
@@ -406,7 +495,7 @@ mod tests {
         let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
         let mut l = Buf::new(3, 3);
         let mut d = vec![0.0; 3];
-        ltdl(q.as_ref(), &mut l, &mut d).unwrap();
+        ltdl(q.as_ref(), &mut l, &mut d, &mut [0.0; 9]).unwrap();
         let r = reconstruct(l.view(3, 3), &d);
         for i in 0..3 {
             assert_eq!(l.get(i, i), 1.0);
