@@ -1,10 +1,9 @@
-//! Preallocated dense storage and the few faer kernels the filter needs (sequential, `Par::Seq`).
+//! Preallocated dense storage, and the one faer kernel still used (the prediction's Φ P Φᵀ product,
+//! sequential `Par::Seq`); the update and the resolve step use the hand-written [`crate::kernels`].
 //!
 //! Every matrix lives in a `Vec<f64>` sized once for the maximum dimension and is viewed column-major with a
 //! fixed column stride, so a dimension change (an ambiguity added or removed) never reallocates.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch, LltRegularization};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
@@ -201,68 +200,4 @@ pub(crate) fn check_finite_view(what: &'static str, a: MatRef<'_, f64>) -> Resul
         }
     }
     Ok(())
-}
-
-/// Cholesky factorisation workspace: `A = L Lᵀ` in place (lower triangle), faer's LLᵀ with no regularisation.
-pub(crate) struct Cholesky {
-    mem: MemBuffer,
-}
-
-impl core::fmt::Debug for Cholesky {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Cholesky").field("scratch_bytes", &self.mem.len()).finish()
-    }
-}
-
-impl Cholesky {
-    pub(crate) fn new(n_max: usize) -> Self {
-        let req = cholesky_in_place_scratch::<f64>(n_max.max(1), Par::Seq, Default::default());
-        Self { mem: MemBuffer::new(req) }
-    }
-
-    /// Factorises the leading `n × n` block of `a` in place; on return its lower triangle holds L.
-    ///
-    /// A non-positive (or NaN) pivot is reported as [`KalmanError::NotPositiveDefinite`] naming `matrix`.
-    pub(crate) fn factor(&mut self, a: &mut Buf, n: usize, matrix: &'static str) -> Result<()> {
-        if n == 0 {
-            return Ok(());
-        }
-        // faer compares pivots with `<= 0`, which lets a NaN through: check the diagonal first.
-        for i in 0..n {
-            let d = a.get(i, i);
-            if !(d > 0.0) || !d.is_finite() {
-                return Err(KalmanError::NotPositiveDefinite { matrix, pivot: i, dim: n });
-            }
-        }
-        let stack = MemStack::new(&mut self.mem);
-        let res =
-            cholesky_in_place(a.view_mut(n, n), LltRegularization::default(), Par::Seq, stack, Default::default());
-        match res {
-            Ok(_) => {
-                for i in 0..n {
-                    let d = a.get(i, i);
-                    if !(d > 0.0) || !d.is_finite() {
-                        return Err(KalmanError::NotPositiveDefinite { matrix, pivot: i, dim: n });
-                    }
-                }
-                Ok(())
-            }
-            Err(faer::linalg::cholesky::llt::factor::LltError::NonPositivePivot { index }) => {
-                Err(KalmanError::NotPositiveDefinite { matrix, pivot: index, dim: n })
-            }
-        }
-    }
-}
-
-/// Solves `L Lᵀ X = B` in place for X, with L the lower Cholesky factor in the leading `n × n` block of `l`.
-pub(crate) fn cholesky_solve(l: &Buf, n: usize, rhs: MatMut<'_, f64>) {
-    let lv = l.view(n, n);
-    let mut rhs = rhs;
-    faer::linalg::triangular_solve::solve_lower_triangular_in_place(lv, rhs.as_mut(), Par::Seq);
-    faer::linalg::triangular_solve::solve_upper_triangular_in_place(lv.transpose(), rhs.as_mut(), Par::Seq);
-}
-
-/// Solves `L X = B` in place (forward substitution only).
-pub(crate) fn lower_solve(l: &Buf, n: usize, rhs: MatMut<'_, f64>) {
-    faer::linalg::triangular_solve::solve_lower_triangular_in_place(l.view(n, n), rhs, Par::Seq);
 }

@@ -25,9 +25,13 @@
 
 use faer::MatRef;
 
-use crate::dense::{cholesky_solve, gemm, lower_solve, Buf, Cholesky};
+use crate::dense::Buf;
 use crate::error::{KalmanError, Result};
 use crate::filter::{update_impl, Design, KalmanFilter};
+use crate::kernels::{
+    cholesky_lower, gemm_nt, mirror_lower, right_solve_lower_transpose, solve_lower, solve_lower_transpose,
+    sub_syrk_lower,
+};
 use crate::lambda::{IlsSummary, Lambda};
 use crate::state::{AmbiguityKey, FilterState};
 
@@ -215,11 +219,11 @@ pub(crate) struct ResolveWorkspace {
     lambda: Lambda,
     active: Vec<usize>,
     idx: Vec<(usize, usize)>,
+    /// P Dᵀ (n × q), then (L⁻¹ D P)ᵀ in place.
     pdt: Buf,
-    y: Buf,
+    /// Cholesky factor of Q_â.
     l: Buf,
     t: Buf,
-    chol: Cholesky,
 }
 
 impl ResolveWorkspace {
@@ -230,10 +234,8 @@ impl ResolveWorkspace {
             active: Vec::with_capacity(q_max),
             idx: Vec::with_capacity(q_max),
             pdt: Buf::new(n_max, q_max),
-            y: Buf::new(q_max, n_max),
             l: Buf::new(q_max, q_max),
             t: Buf::new(q_max, 1),
-            chol: Cholesky::new(q_max),
         }
     }
 }
@@ -277,7 +279,7 @@ impl KalmanFilter {
         out.pairs.clear();
         rw.active.clear();
         rw.active.extend(0..ambiguities.len());
-        let p = state.p.view(n, n);
+        let (pd, ldp) = (state.p.as_slice(), state.p.rows_max());
         loop {
             let q = rw.active.len();
             if q < cfg.min_ambiguities {
@@ -290,14 +292,17 @@ impl KalmanFilter {
                 let (s, r) = rw.idx[k];
                 out.pairs.push(ambiguities[k]);
                 out.float_dd[c] = state.x[s] - state.x[r];
-                for i in 0..n {
-                    rw.pdt.set(i, c, p[(i, s)] - p[(i, r)]);
+                let (ps, pr) = (&pd[s * ldp..s * ldp + n], &pd[r * ldp..r * ldp + n]);
+                for ((d, a), b) in rw.pdt.col_mut(c, n).iter_mut().zip(ps).zip(pr) {
+                    *d = a - b;
                 }
             }
-            for (c2, &k2) in rw.active.iter().enumerate() {
-                let (s, r) = rw.idx[k2];
-                for c in 0..q {
-                    out.q_a.set(c2, c, rw.pdt.get(s, c) - rw.pdt.get(r, c));
+            for c in 0..q {
+                let col = rw.pdt.col(c, n);
+                let qc = out.q_a.col_mut(c, q);
+                for (c2, &k2) in rw.active.iter().enumerate() {
+                    let (s, r) = rw.idx[k2];
+                    qc[c2] = col[s] - col[r];
                 }
             }
             out.q_a.symmetrise(q);
@@ -332,24 +337,9 @@ impl KalmanFilter {
         if out.status != FixStatus::Fixed {
             return Ok(&rw.out);
         }
-        // Conditional update: x̌ = x̂ − PDᵀ Q_â⁻¹ (â − ǎ); P̌ = P − (L⁻¹ DP)ᵀ (L⁻¹ DP).
+        // Conditional update: x̌ = x̂ − PDᵀ Q_â⁻¹ (â − ǎ); P̌ = P − (L⁻¹ DP)ᵀ (L⁻¹ DP), Q_â = L Lᵀ.
         let q = out.pairs.len();
-        rw.l.copy_from(out.q_a.view(q, q));
-        rw.chol.factor(&mut rw.l, q, "DD ambiguity covariance Q_a = D P Dᵀ")?;
-        for c in 0..q {
-            rw.t.set(c, 0, out.float_dd[c] - out.fixed_dd[c]);
-        }
-        cholesky_solve(&rw.l, q, rw.t.view_mut(q, 1));
-        out.x[..n].copy_from_slice(&state.x[..n]);
-        {
-            let xm = faer::MatMut::from_column_major_slice_mut(&mut out.x[..n], n, 1);
-            gemm(xm, true, rw.pdt.view(n, q), rw.t.view(q, 1), -1.0);
-        }
-        rw.y.copy_from(rw.pdt.view(n, q).transpose());
-        lower_solve(&rw.l, q, rw.y.view_mut(q, n));
-        out.p.copy_from(p);
-        gemm(out.p.view_mut(n, n), true, rw.y.view(q, n).transpose(), rw.y.view(q, n), -1.0);
-        out.p.symmetrise(n);
+        fixed_solution(rw, &state.p, &state.x, n, q)?;
         Ok(&rw.out)
     }
 
@@ -385,4 +375,51 @@ impl KalmanFilter {
             meas.r(),
         )
     }
+}
+
+/// The conditional (fixed) solution of [`KalmanFilter::resolve`] into `rw.out` (AVX2 instantiation when the
+/// CPU has it; see [`crate::kernels`]): Q_â = L Lᵀ, t = Q_â⁻¹ (â − ǎ), x̌ = x̂ − PDᵀ t, Yᵀ = PDᵀ L⁻ᵀ (in place),
+/// P̌ = P − Yᵀ Y (lower triangle, mirrored).
+fn fixed_solution(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize, q: usize) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of `fixed_solution_avx2`.
+        return unsafe { fixed_solution_avx2(rw, p, x, n, q) };
+    }
+    fixed_solution_inline(rw, p, x, n, q)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fixed_solution_avx2(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize, q: usize) -> Result<()> {
+    fixed_solution_inline(rw, p, x, n, q)
+}
+
+#[inline(always)]
+fn fixed_solution_inline(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize, q: usize) -> Result<()> {
+    let out = &mut rw.out;
+    let ldl = rw.l.rows_max();
+    for j in 0..q {
+        rw.l.col_mut(j, q)[j..].copy_from_slice(&out.q_a.col(j, q)[j..]);
+    }
+    cholesky_lower(rw.l.as_mut_slice(), ldl, q).map_err(|pivot| KalmanError::NotPositiveDefinite {
+        matrix: "DD ambiguity covariance Q_a = D P Dᵀ",
+        pivot,
+        dim: q,
+    })?;
+    let ld = rw.l.as_slice();
+    let t = rw.t.col_mut(0, q);
+    for c in 0..q {
+        t[c] = out.float_dd[c] - out.fixed_dd[c];
+    }
+    solve_lower(ld, ldl, q, t);
+    solve_lower_transpose(ld, ldl, q, t);
+    out.x[..n].copy_from_slice(&x[..n]);
+    let ldt = rw.pdt.rows_max();
+    gemm_nt(&mut out.x[..n], n, (0, 0), rw.pdt.as_slice(), ldt, 0, t, (0, 1), 0, (n, 1), 0..q, -1.0);
+    right_solve_lower_transpose(ld, ldl, q, rw.pdt.as_mut_slice(), ldt, |_| n);
+    let ldo = out.p.rows_max();
+    sub_syrk_lower(out.p.as_mut_slice(), ldo, p.as_slice(), p.rows_max(), rw.pdt.as_slice(), ldt, n, q);
+    mirror_lower(out.p.as_mut_slice(), ldo, n);
+    Ok(())
 }

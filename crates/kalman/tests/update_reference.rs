@@ -268,3 +268,71 @@ fn forms_agree_on_the_kinematic_pipeline() {
     assert!(a.iter().any(|e| e.3), "the run fixes");
     eprintln!("largest state difference between the forms: {worst:.2e} σ");
 }
+
+/// The fixed solution of `resolve` against the dense conditional-estimation formulas (Teunissen 1995):
+/// x̌ = x̂ − P Dᵀ Q_â⁻¹ (â − ǎ), P̌ = P − P Dᵀ Q_â⁻¹ D P with Q_â = D P Dᵀ, on fixed epochs of a simulated
+/// kinematic L1+L2 run (n = 21, 16 DD ambiguities).
+#[test]
+fn fixed_solution_matches_reference() {
+    let sats = 9;
+    let mut sc = Scenario::new(sats, &[L1_M, L2_M], 23);
+    let mut cfg = FilterConfig::new(Dynamics::Kinematic { position_variance_m2: 900.0 });
+    cfg.max_ambiguities = 2 * sats + 2;
+    cfg.max_measurements = 4 * sats;
+    let mut kf = KalmanFilter::new(cfg).unwrap();
+    let mut st = kf.initial_state(sc.truth_m, 100.0).unwrap();
+    sc.add_ambiguities(&mut st);
+    let mut meas = kf.measurement_model();
+    let pairs = sc.pairs();
+    let mut checked = 0;
+    for k in 0..60 {
+        let pred = Prediction { position_seed_m: Some(sc.truth_m), ..Prediction::new(1.0) };
+        kf.predict(&mut st, &pred).unwrap();
+        sc.fill(k, &st, &mut meas);
+        kf.update(&mut st, &meas).unwrap();
+        let fix = kf.resolve(&st, &pairs).unwrap();
+        if !fix.is_fixed() {
+            continue;
+        }
+        let n = st.dim();
+        let q = pairs.len();
+        let d = Mat::from_fn(q, n, |c, i| {
+            let p = &pairs[c];
+            let (s, r) = (st.ambiguity_index(p.satellite).unwrap(), st.ambiguity_index(p.reference).unwrap());
+            if i == s {
+                1.0
+            } else if i == r {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        let p = st.covariance().to_owned();
+        let xm = col(st.x());
+        let qa = &d * &p * d.transpose();
+        let qi = inverse(&qa);
+        let a_hat = &d * &xm;
+        let a_fix = col(fix.fixed_ambiguities_cycles());
+        let x_ref = &xm - &p * d.transpose() * &qi * (&a_hat - &a_fix);
+        let p_ref = &p - &p * d.transpose() * &qi * &d * &p;
+        let x_fix = col(fix.fixed_state());
+        let dx = &x_fix - &xm;
+        let dx_ref = &x_ref - &xm;
+        assert!(rel_err(&dx, &dx_ref) < 1e-9, "epoch {k}: x̌ {}", rel_err(&dx, &dx_ref));
+        let pf = fix.fixed_covariance().to_owned();
+        // P̌ is P minus nearly all of itself in the ambiguity block: relative to P's scale.
+        let scale = (0..n).map(|i| p[(i, i)]).fold(0.0, f64::max);
+        let worst = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| (pf[(i, j)] - p_ref[(i, j)]).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= 1e-12 * scale, "epoch {k}: P̌ off by {worst} (scale {scale})");
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(pf[(i, j)].to_bits(), pf[(j, i)].to_bits());
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked > 10, "only {checked} fixed epochs");
+}
