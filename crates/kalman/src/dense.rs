@@ -36,9 +36,19 @@ impl Buf {
         self.stride == other.stride && self.cols_max == other.cols_max && self.data.len() == other.data.len()
     }
 
-    /// Copies the leading `m × m` block of `src` (same shape, `m` within the capacity).
+    /// Copies the leading `m × m` block of `src` (same shape, `m` within the capacity), given that both are
+    /// zero in rows `m..` of those columns: then one contiguous copy over the columns is the same as m
+    /// column copies, and cheaper when the stride is not much larger than m (one `memcpy` call instead of m).
     pub(crate) fn copy_leading_from(&mut self, src: &Buf, m: usize) {
         let m = m.min(self.stride).min(self.cols_max);
+        if m == 0 {
+            return;
+        }
+        if self.stride <= 4 * m {
+            let end = (m - 1) * self.stride + m;
+            self.data[..end].copy_from_slice(&src.data[..end]);
+            return;
+        }
         for j in 0..m {
             let at = j * self.stride;
             self.data[at..at + m].copy_from_slice(&src.data[at..at + m]);

@@ -37,7 +37,7 @@ use crate::dynamics::Dynamics;
 use crate::error::{check_finite, KalmanError, Result};
 use crate::kernels::{
     all_finite, axpy_add, axpy_sub, cholesky_lower, dot, gemm_nt, inverse_diagonal, mirror_lower, right_solve_lower,
-    right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower,
+    right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower, Base,
 };
 use crate::measurement::MeasurementModel;
 use crate::resolve::{AmbiguityConfig, FixOutput, ResolveWorkspace};
@@ -266,8 +266,10 @@ pub(crate) struct Workspace {
     u: Buf,
     /// Δx = K v.
     dx: Vec<f64>,
-    /// P⁺ before commit.
+    /// P⁺ before commit; swapped with the state's P on commit. Zero outside its leading
+    /// `pn_extent × pn_extent` block.
     pn: Buf,
+    pn_extent: usize,
     /// Joseph form: the gain K (n × m), I − K H, (I − K H) P, K R.
     k: Buf,
     a: Buf,
@@ -286,6 +288,7 @@ impl Workspace {
             u: Buf::new(n_max, m_max),
             dx: vec![0.0; n_max],
             pn: Buf::new(n_max, n_max),
+            pn_extent: 0,
             k: Buf::new(n_max, m_max),
             a: Buf::new(n_max, n_max),
             b: Buf::new(n_max, n_max),
@@ -618,9 +621,18 @@ pub(crate) fn update_impl(
     for (xi, d) in state.x[..n].iter_mut().zip(&ws.dx[..n]) {
         *xi += d;
     }
-    for j in 0..n {
-        state.p.col_mut(j, n).copy_from_slice(ws.pn.col(j, n));
+    // P ← P⁺ by swapping the buffers (same capacity). The state's P must stay zero outside n × n: clear
+    // whatever an earlier, larger state left in `pn` there; the old P handed to `pn` is zero outside n × n.
+    if ws.pn_extent > n {
+        let (e, ld) = (ws.pn_extent, ws.pn.rows_max());
+        let pd = ws.pn.as_mut_slice();
+        for j in 0..e {
+            let rows = if j < n { n..e } else { 0..e };
+            pd[j * ld + rows.start..j * ld + rows.end].fill(0.0);
+        }
     }
+    core::mem::swap(&mut state.p, &mut ws.pn);
+    ws.pn_extent = n;
     state.updates += 1;
     Ok(())
 }
@@ -689,10 +701,7 @@ fn numeric_inline(
     // sparse remainder, U[:, i] += H_ic P[:, c].
     {
         let ud = u.as_mut_slice();
-        for i in 0..m {
-            ud[i * ldn..i * ldn + n].fill(0.0);
-        }
-        gemm_nt(ud, ldn, (0, 0), pd, ldp, 0, hd, (1, ldh), 0, (n, m), 0..nd, 1.0);
+        gemm_nt(ud, ldn, (0, 0), pd, ldp, 0, hd, (1, ldh), 0, (n, m), 0..nd, 1.0, Base::Zero);
         for i in 0..m {
             let (cols, vals) = sp.sparse_row(i);
             let ui = &mut ud[i * ldn..i * ldn + n];
@@ -707,13 +716,11 @@ fn numeric_inline(
     {
         let lds = s_out.rows_max();
         let (sd, ud) = (s_out.as_mut_slice(), u.as_slice());
-        for i in 0..m {
-            sd[i + i * lds..m + i * lds].copy_from_slice(&rd[i + i * ldr..m + i * ldr]);
-        }
         let mut cb = 0;
         while cb < m {
             let w = 4.min(m - cb);
-            gemm_nt(sd, lds, (cb, cb), hd, ldh, cb, ud, (ldn, 1), cb, (m - cb, w), 0..nd, 1.0);
+            let base = Base::From(rd, ldr, (cb, cb));
+            gemm_nt(sd, lds, (cb, cb), hd, ldh, cb, ud, (ldn, 1), cb, (m - cb, w), 0..nd, 1.0, base);
             cb += w;
         }
         if let Some((pc, pv, rows)) = sp.pairs() {
@@ -746,27 +753,15 @@ fn numeric_inline(
                 }
             }
         }
-        let ldd = l.as_mut_slice();
-        for i in 0..m {
-            ldd[i + i * ldm..m + i * ldm].copy_from_slice(&sd[i + i * lds..m + i * lds]);
-        }
     }
-    // R must be positive definite (Cholesky of its lower triangle).
-    {
-        let lrd = lr.as_mut_slice();
-        for j in 0..m {
-            lrd[j + j * ldm..m + j * ldm].copy_from_slice(&rd[j + j * ldr..m + j * ldr]);
-        }
-    }
-    cholesky_lower(lr.as_mut_slice(), ldm, m).map_err(|pivot| KalmanError::NotPositiveDefinite {
+    // R must be positive definite (Cholesky of its lower triangle, into `lr`).
+    cholesky_lower(lr.as_mut_slice(), ldm, m, Some((rd, ldr))).map_err(|pivot| KalmanError::NotPositiveDefinite {
         matrix: "measurement covariance R",
         pivot,
         dim: m,
     })?;
-    cholesky_lower(l.as_mut_slice(), ldm, m).map_err(|pivot| KalmanError::NotPositiveDefinite {
-        matrix: "innovation covariance S = H P Hᵀ + R",
-        pivot,
-        dim: m,
+    cholesky_lower(l.as_mut_slice(), ldm, m, Some((s_out.as_slice(), s_out.rows_max()))).map_err(|pivot| {
+        KalmanError::NotPositiveDefinite { matrix: "innovation covariance S = H P Hᵀ + R", pivot, dim: m }
     })?;
     let ld = l.as_slice();
 
@@ -779,8 +774,7 @@ fn numeric_inline(
     let norm2 = dot(z, z);
     // Δx = K v = Yᵀ z.
     let dx = &mut dx[..n];
-    dx.fill(0.0);
-    gemm_nt(dx, n, (0, 0), u.as_slice(), ldn, 0, z, (0, 1), 0, (n, 1), 0..m, 1.0);
+    gemm_nt(dx, n, (0, 0), u.as_slice(), ldn, 0, z, (0, 1), 0, (n, 1), 0..m, 1.0, Base::Zero);
 
     let ldpn = pn.rows_max();
     match form {

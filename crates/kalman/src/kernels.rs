@@ -66,12 +66,24 @@ pub(crate) fn all_finite(x: &[f64]) -> bool {
 /// Column width of the register blocks of [`gemm_nt`] and of the panels of the factorisations.
 const NB: usize = 4;
 
-/// D[dr + i, dc + t] += α Σ_{k ∈ ks} X[xr + i, k] · Y(yr + t, k) for i < `rows`, t < `cols`, where X is
-/// column-major (stride `ldx`) and Y(c, k) = `y[c * ycs + k * yks]` (Y = a column-major matrix: `ycs = 1`,
-/// `yks = ld`; Y = its transpose: `ycs = ld`, `yks = 1`).
+/// What [`gemm_nt`] adds its product to.
+#[derive(Clone, Copy)]
+pub(crate) enum Base<'a> {
+    /// D itself: D ← D + α Σ.
+    Acc,
+    /// Zero: D ← α Σ.
+    Zero,
+    /// Another matrix C (stride `ld`, block at row `r`, column `c`): D ← C + α Σ. Fuses the copy of C
+    /// into the product (a short `copy_from_slice` per column is a `memcpy` call, costlier than the data).
+    From(&'a [f64], usize, (usize, usize)),
+}
+
+/// D[dr + i, dc + t] ← B[i, t] + α Σ_{k ∈ ks} X[xr + i, k] · Y(yr + t, k) for i < `rows`, t < `cols`, B per
+/// [`Base`], where X is column-major (stride `ldx`) and Y(c, k) = `y[c * ycs + k * yks]` (Y = a
+/// column-major matrix: `ycs = 1`, `yks = ld`; Y = its transpose: `ycs = ld`, `yks = 1`).
 ///
 /// Register blocks of 8 (then 4, then 1) rows × 4 columns accumulate Σ_k in order (k ascending), then add
-/// α·Σ to D: per k, one or two vector loads of X and four broadcasts of Y for up to 32 multiply-adds. Every
+/// α·Σ to B: per k, one or two vector loads of X and four broadcasts of Y for up to 32 multiply-adds. Every
 /// entry is computed with the same order of operations whichever block it falls in.
 ///
 /// Panics if an index would fall outside a slice (an internal invariant, checked once per call).
@@ -90,15 +102,25 @@ pub(crate) fn gemm_nt(
     (rows, cols): (usize, usize),
     ks: core::ops::Range<usize>,
     alpha: f64,
+    base: Base<'_>,
 ) {
-    if ks.is_empty() || rows == 0 || cols == 0 {
+    if rows == 0 || cols == 0 || (ks.is_empty() && matches!(base, Base::Acc)) {
         return;
     }
-    let (k0, nk) = (ks.start, ks.end - ks.start);
+    let (k0, nk) = (ks.start, ks.end.saturating_sub(ks.start));
     // The largest index each operand is read or written at.
     assert!(dr + rows - 1 + (dc + cols - 1) * ldd < d.len(), "gemm_nt: D out of bounds");
-    assert!(xr + rows - 1 + (ks.end - 1) * ldx < x.len(), "gemm_nt: X out of bounds");
-    assert!((yr + cols - 1) * ycs + (ks.end - 1) * yks < y.len(), "gemm_nt: Y out of bounds");
+    if nk > 0 {
+        assert!(xr + rows - 1 + (ks.end - 1) * ldx < x.len(), "gemm_nt: X out of bounds");
+        assert!((yr + cols - 1) * ycs + (ks.end - 1) * yks < y.len(), "gemm_nt: Y out of bounds");
+    }
+    let (bp, ldb, br, bc) = match base {
+        Base::From(c, ldc, (cr, cc)) => {
+            assert!(cr + rows - 1 + (cc + cols - 1) * ldc < c.len(), "gemm_nt: C out of bounds");
+            (c.as_ptr(), ldc, cr, cc)
+        }
+        _ => (d.as_ptr(), ldd, dr, dc),
+    };
     let (dp, xp, yp) = (d.as_mut_ptr(), x.as_ptr(), y.as_ptr());
     let mut c = 0;
     while c < cols {
@@ -106,50 +128,73 @@ pub(crate) fn gemm_nt(
         let mut r = 0;
         // SAFETY (all calls below): the block starts at row r < rows, column c < cols, and spans at most the
         // rows and columns left (r + R ≤ rows, c + C ≤ cols) and the k range: every index it forms is at most
-        // the maximum asserted above.
+        // the maximum asserted above (for X and Y only when nk > 0, the only case they are read).
         macro_rules! run {
-            ($rr:literal) => {
+            ($rr:literal, $mode:literal) => {
                 unsafe {
                     let dpb = dp.add(dr + r + (dc + c) * ldd);
-                    let xpb = xp.add(xr + r + k0 * ldx);
-                    let ypb = yp.add((yr + c) * ycs + k0 * yks);
+                    let bpb = bp.add(br + r + (bc + c) * ldb);
+                    let xpb = xp.wrapping_add(xr + r + k0 * ldx);
+                    let ypb = yp.wrapping_add((yr + c) * ycs + k0 * yks);
                     if full {
-                        block::<$rr, NB>(dpb, ldd, xpb, ldx, ypb, ycs, yks, nk, alpha);
+                        block::<$rr, NB, $mode>(dpb, ldd, bpb, ldb, xpb, ldx, ypb, ycs, yks, nk, alpha);
                     } else {
                         for t in 0..cols - c {
-                            block::<$rr, 1>(dpb.add(t * ldd), ldd, xpb, ldx, ypb.add(t * ycs), ycs, yks, nk, alpha);
+                            block::<$rr, 1, $mode>(
+                                dpb.add(t * ldd),
+                                ldd,
+                                bpb.add(t * ldb),
+                                ldb,
+                                xpb,
+                                ldx,
+                                ypb.wrapping_add(t * ycs),
+                                ycs,
+                                yks,
+                                nk,
+                                alpha,
+                            );
                         }
                     }
                 }
             };
         }
-        while r + 8 <= rows {
-            run!(8);
-            r += 8;
+        macro_rules! rows_of {
+            ($mode:literal) => {{
+                while r + 8 <= rows {
+                    run!(8, $mode);
+                    r += 8;
+                }
+                if r + 4 <= rows {
+                    run!(4, $mode);
+                    r += 4;
+                }
+                while r < rows {
+                    run!(1, $mode);
+                    r += 1;
+                }
+            }};
         }
-        if r + 4 <= rows {
-            run!(4);
-            r += 4;
-        }
-        while r < rows {
-            run!(1);
-            r += 1;
+        match base {
+            Base::Zero => rows_of!(1),
+            _ => rows_of!(0),
         }
         c += NB;
     }
 }
 
-/// One R × C register block of [`gemm_nt`]: D[s, t] += α Σ_{k < nk} X[s, k] Y(t, k), pointers at the block's
-/// first entries.
+/// One R × C register block of [`gemm_nt`]: D[s, t] ← B[s, t] + α Σ_{k < nk} X[s, k] Y(t, k), pointers at
+/// the block's first entries; B = 0 when `ZERO == 1`, else read at `b` (stride `ldb`; D itself or C).
 ///
 /// # Safety
-/// Every `d[s + t·ldd]`, `x[s + k·ldx]` and `y[t·ycs + k·yks]` for s < R, t < C, k < nk must be in bounds
-/// of one allocation, and D must not overlap X or Y.
+/// Every `d[s + t·ldd]`, `b[s + t·ldb]`, `x[s + k·ldx]` and `y[t·ycs + k·yks]` for s < R, t < C, k < nk
+/// must be in bounds of one allocation, and D must not overlap X or Y.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-unsafe fn block<const R: usize, const C: usize>(
+unsafe fn block<const R: usize, const C: usize, const ZERO: u8>(
     d: *mut f64,
     ldd: usize,
+    b: *const f64,
+    ldb: usize,
     x: *const f64,
     ldx: usize,
     y: *const f64,
@@ -173,7 +218,8 @@ unsafe fn block<const R: usize, const C: usize>(
     }
     for (t, at) in acc.iter().enumerate() {
         for (s, &a) in at.iter().enumerate() {
-            unsafe { *d.add(s + t * ldd) += alpha * a };
+            let base = if ZERO == 1 { 0.0 } else { unsafe { *b.add(s + t * ldb) } };
+            unsafe { *d.add(s + t * ldd) = base + alpha * a };
         }
     }
 }
@@ -182,15 +228,22 @@ unsafe fn block<const R: usize, const C: usize>(
 /// columns: the panel is reduced by the finished columns with [`gemm_nt`], then factorised column by
 /// column. Reads and overwrites the lower triangle only.
 ///
+/// With `src = Some((c, ldc))` the matrix is read from the lower triangle of C (stride `ldc`) instead of
+/// `a`, the copy fused into the panel products; `a` then only receives L.
+///
 /// Returns `Err(j)` for the first pivot that is not > 0 or not finite (NaN included).
 #[inline(always)]
-pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize) -> Result<(), usize> {
+pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize, src: Option<(&[f64], usize)>) -> Result<(), usize> {
     let mut jb = 0;
     while jb < n {
         let w = NB.min(n - jb);
+        let base = match src {
+            Some((c, ldc)) => Base::From(c, ldc, (jb, jb)),
+            None => Base::Acc,
+        };
         let (done, rest) = a.split_at_mut(jb * ld);
         // A[jb.., jb..jb+w] −= L[jb.., ..jb] L[jb..jb+w, ..jb]ᵀ.
-        gemm_nt(rest, ld, (jb, 0), done, ld, jb, done, (1, ld), jb, (n - jb, w), 0..jb, -1.0);
+        gemm_nt(rest, ld, (jb, 0), done, ld, jb, done, (1, ld), jb, (n - jb, w), 0..jb, -1.0, base);
         // The w × w diagonal block, column by column.
         let mut lb = [[0.0f64; NB]; NB];
         let mut inv = [0.0f64; NB];
@@ -268,7 +321,7 @@ pub(crate) fn right_solve_lower_transpose(
         if kb > 0 {
             // X[:, kb..kb+w] −= X[:, ..kb] L[kb..kb+w, ..kb]ᵀ over the rows the finished columns can fill.
             let rows = rows_of(kb - 1);
-            gemm_nt(rest, ldx, (0, 0), done, ldx, 0, l, (1, ldl), kb, (rows, w), 0..kb, -1.0);
+            gemm_nt(rest, ldx, (0, 0), done, ldx, 0, l, (1, ldl), kb, (rows, w), 0..kb, -1.0, Base::Acc);
         }
         let mut lb = [[0.0f64; NB]; NB];
         let mut inv = [0.0f64; NB];
@@ -293,7 +346,7 @@ pub(crate) fn right_solve_lower(l: &[f64], ldl: usize, m: usize, x: &mut [f64], 
         let jb = end - w;
         let (head, tail) = x.split_at_mut(end * ldx);
         // X[:, jb..end] −= X[:, end..m] · L[end..m, jb..end]  (Y(t, k) = L[k, jb + t]).
-        gemm_nt(head, ldx, (0, jb), tail, ldx, 0, &l[end..], (ldl, 1), jb, (rows, w), 0..m - end, -1.0);
+        gemm_nt(head, ldx, (0, jb), tail, ldx, 0, &l[end..], (ldl, 1), jb, (rows, w), 0..m - end, -1.0, Base::Acc);
         for t in (0..w).rev() {
             let j = jb + t;
             let (pd, pr) = head.split_at_mut((j + 1) * ldx);
@@ -354,10 +407,7 @@ pub(crate) fn sub_syrk_lower(
     let mut cb = 0;
     while cb < n {
         let w = NB.min(n - cb);
-        for j in cb..cb + w {
-            d[j * ldd + cb..j * ldd + n].copy_from_slice(&p[j * ldp + cb..j * ldp + n]);
-        }
-        gemm_nt(d, ldd, (cb, cb), y, ldy, cb, y, (1, ldy), cb, (n - cb, w), 0..m, -1.0);
+        gemm_nt(d, ldd, (cb, cb), y, ldy, cb, y, (1, ldy), cb, (n - cb, w), 0..m, -1.0, Base::From(p, ldp, (cb, cb)));
         cb += w;
     }
 }
@@ -470,7 +520,7 @@ mod tests {
         let n = 7;
         let a = spd(n, 3);
         let mut l = a.clone();
-        cholesky_lower(&mut l, n, n).unwrap();
+        cholesky_lower(&mut l, n, n, None).unwrap();
         // L Lᵀ = A on the lower triangle.
         for i in 0..n {
             for j in 0..=i {
@@ -515,8 +565,8 @@ mod tests {
     #[test]
     fn cholesky_rejects_indefinite_and_nan() {
         let mut a = vec![1.0, 2.0, 2.0, 1.0];
-        assert_eq!(cholesky_lower(&mut a, 2, 2), Err(1));
+        assert_eq!(cholesky_lower(&mut a, 2, 2, None), Err(1));
         let mut a = vec![f64::NAN, 0.0, 0.0, 1.0];
-        assert_eq!(cholesky_lower(&mut a, 2, 2), Err(0));
+        assert_eq!(cholesky_lower(&mut a, 2, 2, None), Err(0));
     }
 }

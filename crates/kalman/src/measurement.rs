@@ -90,11 +90,11 @@ impl MeasurementModel {
         }
         // R is zero outside its leading m × m block (so a new row and column start at zero): clear the block
         // of the last epoch, column by column.
+        // (One contiguous fill over the block's columns: the rows beyond m_old in them are zero already.)
         let rs = self.r.rows_max();
         let m_old = self.m;
-        let rd = self.r.as_mut_slice();
-        for j in 0..m_old {
-            rd[j * rs..j * rs + m_old].fill(0.0);
+        if m_old > 0 {
+            self.r.as_mut_slice()[..(m_old - 1) * rs + m_old].fill(0.0);
         }
         self.m = 0;
         self.n = n_states;
@@ -274,8 +274,13 @@ impl MeasurementModel {
             self.row_nnz[row] = ROW_DENSE;
             return;
         }
-        slots.copy_within(pos..k, pos + 1);
-        slots[pos] = c;
+        // Insert at `pos` by adjacent swaps (at most 7; a `copy_within` would be a memmove call).
+        slots[k] = c;
+        let mut q = k;
+        while q > pos {
+            slots.swap(q, q - 1);
+            q -= 1;
+        }
         self.row_nnz[row] = (k + 1) as u8;
     }
 

@@ -30,7 +30,7 @@ use crate::error::{KalmanError, Result};
 use crate::filter::{update_impl, Design, KalmanFilter};
 use crate::kernels::{
     cholesky_lower, gemm_nt, mirror_lower, right_solve_lower_transpose, solve_lower, solve_lower_transpose,
-    sub_syrk_lower,
+    sub_syrk_lower, Base,
 };
 use crate::lambda::{IlsSummary, Lambda};
 use crate::state::{AmbiguityKey, FilterState};
@@ -399,13 +399,8 @@ unsafe fn fixed_solution_avx2(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: 
 fn fixed_solution_inline(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize, q: usize) -> Result<()> {
     let out = &mut rw.out;
     let ldl = rw.l.rows_max();
-    for j in 0..q {
-        rw.l.col_mut(j, q)[j..].copy_from_slice(&out.q_a.col(j, q)[j..]);
-    }
-    cholesky_lower(rw.l.as_mut_slice(), ldl, q).map_err(|pivot| KalmanError::NotPositiveDefinite {
-        matrix: "DD ambiguity covariance Q_a = D P Dᵀ",
-        pivot,
-        dim: q,
+    cholesky_lower(rw.l.as_mut_slice(), ldl, q, Some((out.q_a.as_slice(), out.q_a.rows_max()))).map_err(|pivot| {
+        KalmanError::NotPositiveDefinite { matrix: "DD ambiguity covariance Q_a = D P Dᵀ", pivot, dim: q }
     })?;
     let ld = rw.l.as_slice();
     let t = rw.t.col_mut(0, q);
@@ -414,9 +409,9 @@ fn fixed_solution_inline(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize
     }
     solve_lower(ld, ldl, q, t);
     solve_lower_transpose(ld, ldl, q, t);
-    out.x[..n].copy_from_slice(&x[..n]);
     let ldt = rw.pdt.rows_max();
-    gemm_nt(&mut out.x[..n], n, (0, 0), rw.pdt.as_slice(), ldt, 0, t, (0, 1), 0, (n, 1), 0..q, -1.0);
+    let xs = &mut out.x[..n];
+    gemm_nt(xs, n, (0, 0), rw.pdt.as_slice(), ldt, 0, t, (0, 1), 0, (n, 1), 0..q, -1.0, Base::From(x, n, (0, 0)));
     right_solve_lower_transpose(ld, ldl, q, rw.pdt.as_mut_slice(), ldt, |_| n);
     let ldo = out.p.rows_max();
     sub_syrk_lower(out.p.as_mut_slice(), ldo, p.as_slice(), p.rows_max(), rw.pdt.as_slice(), ldt, n, q);
