@@ -723,8 +723,9 @@ fn numeric_inline(
             gemm_nt(sd, lds, (cb, cb), hd, ldh, cb, ud, (ldn, 1), cb, (m - cb, w), 0..nd, 1.0, base);
             cb += w;
         }
-        if let Some((pc, pv, rows)) = sp.pairs() {
+        if let Some((rows, pc, pv)) = sp.pairs() {
             // At most two sparse entries per row (a DD phase row: ±λ on two ambiguities), padded with zeros.
+            assert!(rows.iter().all(|&r| r < m) && pc.iter().all(|c| c[0] < n && c[1] < n));
             let mut first = 0;
             for i in 0..m {
                 while first < rows.len() && rows[first] < i {
@@ -732,9 +733,11 @@ fn numeric_inline(
                 }
                 let ui = &ud[i * ldn..i * ldn + n];
                 let si = &mut sd[i * lds..i * lds + m];
-                for &r in &rows[first..] {
-                    let (c, h) = (pc[r], pv[r]);
-                    si[r] += h[0] * ui[c[0]] + h[1] * ui[c[1]];
+                for ((&r, c), h) in rows[first..].iter().zip(&pc[first..]).zip(&pv[first..]) {
+                    // SAFETY: r < m and c[·] < n (asserted above), the lengths of `si` and `ui`.
+                    unsafe {
+                        *si.get_unchecked_mut(r) += h[0] * *ui.get_unchecked(c[0]) + h[1] * *ui.get_unchecked(c[1]);
+                    }
                 }
             }
         } else {

@@ -30,11 +30,11 @@ pub(crate) struct RowSparse {
     nd: usize,
     hd: Vec<f64>,
     split: Vec<usize>,
-    /// Whether every row has at most two sparse (≥ nd) entries, kept padded in `pair_col`/`pair_val`.
+    /// Whether every row has at most two sparse (≥ nd) entries; then, for the rows that have any
+    /// (ascending, `pair_rows`), their (column, value) pairs padded with (0, 0.0), aligned with `pair_rows`.
     pairs: bool,
     pair_col: Vec<[usize; 2]>,
     pair_val: Vec<[f64; 2]>,
-    /// Rows with a nonempty sparse part, ascending.
     pair_rows: Vec<usize>,
 }
 
@@ -52,18 +52,18 @@ impl RowSparse {
             hd: vec![0.0; m_max.max(1) * DENSE_COLS_MAX],
             split: vec![0; m_max + 1],
             pairs: false,
-            pair_col: vec![[0; 2]; m_max + 1],
-            pair_val: vec![[0.0; 2]; m_max + 1],
+            pair_col: Vec::with_capacity(m_max + 1),
+            pair_val: Vec::with_capacity(m_max + 1),
             pair_rows: Vec::with_capacity(m_max + 1),
         }
     }
 
-    /// When every row has at most two sparse entries: per row the (column, value) pairs padded with
-    /// (0, 0.0), and the rows that have any, ascending.
+    /// When every row has at most two sparse entries: the rows that have any (ascending) and, aligned with
+    /// them, their (column, value) pairs padded with (0, 0.0). Every column is < the built column count.
     #[inline]
     #[allow(clippy::type_complexity)]
-    pub(crate) fn pairs(&self) -> Option<(&[[usize; 2]], &[[f64; 2]], &[usize])> {
-        self.pairs.then_some((&self.pair_col[..self.m], &self.pair_val[..self.m], &self.pair_rows[..]))
+    pub(crate) fn pairs(&self) -> Option<(&[usize], &[[usize; 2]], &[[f64; 2]])> {
+        self.pairs.then_some((&self.pair_rows[..], &self.pair_col[..], &self.pair_val[..]))
     }
 
     /// Number of leading dense columns nd.
@@ -114,22 +114,25 @@ impl RowSparse {
         }
         self.pairs = true;
         self.pair_rows.clear();
+        self.pair_col.clear();
+        self.pair_val.clear();
         for i in 0..m {
             let (a, b) = (self.split[i], self.ptr[i + 1]);
             if b - a > 2 {
                 self.pairs = false;
                 break;
             }
+            if b == a {
+                continue;
+            }
             let (mut c, mut v) = ([0usize; 2], [0.0f64; 2]);
             for (t, k) in (a..b).enumerate() {
                 c[t] = self.col[k];
                 v[t] = self.val[k];
             }
-            self.pair_col[i] = c;
-            self.pair_val[i] = v;
-            if b > a {
-                self.pair_rows.push(i);
-            }
+            self.pair_rows.push(i);
+            self.pair_col.push(c);
+            self.pair_val.push(v);
         }
     }
 
