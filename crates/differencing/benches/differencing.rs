@@ -49,27 +49,36 @@ fn broadcast(c: &mut Criterion) {
     let nav = rtkwave_rinex_io::read_nav(dir.join("brdc0770.11n")).expect("nav");
     let store = rtkwave_orbit::EphemerisStore::new(nav.ephemerides);
     for (name, cfg) in [("L1", DdConfig::default()), ("L1+L2", DdConfig::gps_l1_l2())] {
-        let mut d = Differencer::new(cfg).unwrap();
-        let mut out = DdEpoch::default();
-        let mut k = 0;
-        let n = 600.min(b.epochs.len()).min(r.epochs.len());
-        c.bench_function(&format!("dd_form_upc_broadcast_{name}"), |bch| {
-            bch.iter(|| {
-                let i = k % n;
-                if i == 0 {
-                    d.reset();
-                }
-                k += 1;
-                let res = d.form(
-                    &ReceiverInput::new(&b.epochs[i], base_pos()),
-                    &ReceiverInput::new(&r.epochs[i], rover_pos()),
-                    &store,
-                    &mut out,
-                );
-                black_box(res.is_ok());
-                black_box(out.len())
-            })
-        });
+        // `_cached`: the engine's path, the epoch's satellite states evaluated once (`EpochStates::fill`, timed
+        // with the differencing) and served to both receivers through `CachedEphemerides`.
+        for cached in [false, true] {
+            let mut d = Differencer::new(cfg.clone()).unwrap();
+            let mut out = DdEpoch::default();
+            let mut states = rtkwave_orbit::EpochStates::with_capacity(64);
+            let mut k = 0;
+            let n = 600.min(b.epochs.len()).min(r.epochs.len());
+            let id = format!("dd_form_upc_broadcast_{name}{}", if cached { "_cached" } else { "" });
+            c.bench_function(&id, |bch| {
+                bch.iter(|| {
+                    let i = k % n;
+                    if i == 0 {
+                        d.reset();
+                    }
+                    k += 1;
+                    let (base, rover) =
+                        (ReceiverInput::new(&b.epochs[i], base_pos()), ReceiverInput::new(&r.epochs[i], rover_pos()));
+                    let res = if cached {
+                        states.fill(&store, &r.epochs[i]);
+                        let src = rtkwave_differencing::CachedEphemerides { store: &store, states: &states };
+                        d.form(&base, &rover, &src, &mut out)
+                    } else {
+                        d.form(&base, &rover, &store, &mut out)
+                    };
+                    black_box(res.is_ok());
+                    black_box(out.len())
+                })
+            });
+        }
     }
 }
 
