@@ -16,33 +16,28 @@ fn main() {
     let which = args.next().unwrap_or_else(|| "update_l1l2".into());
     let iters: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(1000);
     let mut acc = 0.0;
-    let t0 = std::time::Instant::now();
-    match which.as_str() {
+    let mut step: Box<dyn FnMut() -> f64> = match which.as_str() {
         "update_l1" | "update_l1l2" | "fill_l1" | "fill_l1l2" => {
             let wl: &[f64] = if which.ends_with("l1") { &[L1_M] } else { &[L1_M, L2_M] };
             let mut p = UpdateProblem::new(wl);
-            for _ in 0..iters {
-                if which.starts_with("fill") {
+            if which.starts_with("fill") {
+                Box::new(move || {
                     p.prepare();
-                    acc += p.meas.rows() as f64;
-                } else {
-                    acc += p.run();
-                }
+                    p.meas.rows() as f64
+                })
+            } else {
+                Box::new(move || p.run())
             }
         }
         "lambda8" | "lambda16" | "lambda24" => {
             let n: usize = which[6..].parse().unwrap();
             let (a, q) = lambda_problem(n);
             let mut lam = Lambda::with_capacity(n, 1_000_000);
-            for _ in 0..iters {
-                acc += lam.solve(black_box(&a), q.as_ref()).unwrap().ratio;
-            }
+            Box::new(move || lam.solve(black_box(&a), q.as_ref()).unwrap().ratio)
         }
         "resolve16" => {
             let (mut kf, st, pairs) = resolve_problem();
-            for _ in 0..iters {
-                acc += kf.resolve(&st, &pairs).unwrap().ratio;
-            }
+            Box::new(move || kf.resolve(&st, &pairs).unwrap().ratio)
         }
         "stats" => {
             for n in [8usize, 16, 24] {
@@ -54,12 +49,25 @@ fn main() {
             let (mut kf, st, pairs) = resolve_problem();
             let f = kf.resolve(&st, &pairs).unwrap();
             println!("resolve16: ratio {} status {:?} norms {:?}", f.ratio, f.status, f.squared_norms);
+            return;
         }
         other => {
             eprintln!("unknown workload {other}");
             std::process::exit(2);
         }
+    };
+    // Batches of 200 iterations: the fastest batch is the least disturbed by the other load on the machine.
+    let batch = 200;
+    let mut best = f64::INFINITY;
+    let mut done = 0;
+    while done < iters {
+        let k = batch.min(iters - done);
+        let t0 = std::time::Instant::now();
+        for _ in 0..k {
+            acc += step();
+        }
+        best = best.min(t0.elapsed().as_nanos() as f64 / k as f64);
+        done += k;
     }
-    let ns = t0.elapsed().as_nanos() as f64 / iters.max(1) as f64;
-    println!("{which} x{iters}: {:.3} µs/iteration, checksum {acc}", ns / 1e3);
+    println!("{which} x{iters}: best batch {:.3} µs/iteration, checksum {acc}", best / 1e3);
 }

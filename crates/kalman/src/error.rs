@@ -80,6 +80,9 @@ pub type Result<T> = core::result::Result<T, KalmanError>;
 
 /// Returns an error naming the first non-finite entry of `values`.
 pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
+    if crate::kernels::all_finite(values) {
+        return Ok(());
+    }
     match values.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(KalmanError::NonFinite { what, index }),
         None => Ok(()),

@@ -36,8 +36,8 @@ use crate::dense::{gemm, Buf};
 use crate::dynamics::Dynamics;
 use crate::error::{check_finite, KalmanError, Result};
 use crate::kernels::{
-    all_finite, axpy_add, axpy_sub, cholesky_lower, dot, gemm_nt, inverse_diagonal, mirror_lower, right_solve_lower,
-    right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower, Base,
+    all_finite, axpy_add, axpy_sub, cholesky_lower_pair, dot, gemm_nt, inverse_diagonal, mirror_lower,
+    right_solve_lower, right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower, Base,
 };
 use crate::measurement::MeasurementModel;
 use crate::resolve::{AmbiguityConfig, FixOutput, ResolveWorkspace};
@@ -591,12 +591,14 @@ pub(crate) fn update_impl(
         }
     };
     let (r_data, ldr) = r_ext.unwrap_or((ws.rsym.as_slice(), ws.rsym.rows_max()));
-    // Only the lower triangle of R is used: it must be finite.
-    for j in 0..m {
-        let c = &r_data[j * ldr + j..j * ldr + m];
-        if !all_finite(c) {
-            let i = j + c.iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(KalmanError::NonFinite { what: "R", index: i * m + j });
+    // Only the lower triangle of R is used: it must be finite. One pass over the whole block of columns
+    // first (the common case, all finite), the lower triangle column by column only if that fails.
+    if m > 0 && !all_finite(&r_data[..(m - 1) * ldr + m]) {
+        for j in 0..m {
+            let c = &r_data[j * ldr + j..j * ldr + m];
+            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+                return Err(KalmanError::NonFinite { what: "R", index: (j + i) * m + j });
+            }
         }
     }
     out.m = m;
@@ -757,14 +759,17 @@ fn numeric_inline(
             }
         }
     }
-    // R must be positive definite (Cholesky of its lower triangle, into `lr`).
-    cholesky_lower(lr.as_mut_slice(), ldm, m, Some((rd, ldr))).map_err(|pivot| KalmanError::NotPositiveDefinite {
-        matrix: "measurement covariance R",
+    // R must be positive definite (Cholesky of its lower triangle, into `lr`), and S = L Lᵀ: the two
+    // factorisations interleaved (independent dependency chains).
+    let (r_ok, s_ok) = cholesky_lower_pair(
+        (lr.as_mut_slice(), ldm, m, Some((rd, ldr))),
+        (l.as_mut_slice(), ldm, m, Some((s_out.as_slice(), s_out.rows_max()))),
+    );
+    r_ok.map_err(|pivot| KalmanError::NotPositiveDefinite { matrix: "measurement covariance R", pivot, dim: m })?;
+    s_ok.map_err(|pivot| KalmanError::NotPositiveDefinite {
+        matrix: "innovation covariance S = H P Hᵀ + R",
         pivot,
         dim: m,
-    })?;
-    cholesky_lower(l.as_mut_slice(), ldm, m, Some((s_out.as_slice(), s_out.rows_max()))).map_err(|pivot| {
-        KalmanError::NotPositiveDefinite { matrix: "innovation covariance S = H P Hᵀ + R", pivot, dim: m }
     })?;
     let ld = l.as_slice();
 

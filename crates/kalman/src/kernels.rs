@@ -236,45 +236,78 @@ unsafe fn block<const R: usize, const C: usize, const ZERO: u8>(
 pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize, src: Option<(&[f64], usize)>) -> Result<(), usize> {
     let mut jb = 0;
     while jb < n {
-        let w = NB.min(n - jb);
-        let base = match src {
-            Some((c, ldc)) => Base::From(c, ldc, (jb, jb)),
-            None => Base::Acc,
-        };
-        let (done, rest) = a.split_at_mut(jb * ld);
-        // A[jb.., jb..jb+w] −= L[jb.., ..jb] L[jb..jb+w, ..jb]ᵀ.
-        gemm_nt(rest, ld, (jb, 0), done, ld, jb, done, (1, ld), jb, (n - jb, w), 0..jb, -1.0, base);
-        // The w × w diagonal block, column by column.
-        let mut lb = [[0.0f64; NB]; NB];
-        let mut inv = [0.0f64; NB];
-        for t in 0..w {
-            let j = jb + t;
-            let (panel_done, panel_rest) = rest.split_at_mut(t * ld);
-            let colj = &mut panel_rest[j..jb + w];
-            for s in 0..t {
-                let ljs = panel_done[s * ld + j];
-                axpy_sub(colj, ljs, &panel_done[s * ld + j..s * ld + jb + w]);
-            }
-            let d = colj[0];
-            if !(d > 0.0) || !d.is_finite() {
-                return Err(j);
-            }
-            let sq = d.sqrt();
-            colj[0] = sq;
-            inv[t] = 1.0 / sq;
-            for v in &mut colj[1..] {
-                *v *= inv[t];
-            }
-        }
-        for t in 0..w {
-            for q in 0..t {
-                lb[t][q] = rest[(jb + t) + q * ld];
-            }
-        }
-        // The rows below: L21 = A21 L11⁻ᵀ.
-        trsm_panel(rest, ld, jb + w..n, w, &lb, &inv);
-        jb += w;
+        cholesky_panel(a, ld, n, src, jb)?;
+        jb += NB;
     }
+    Ok(())
+}
+
+/// Two independent factorisations of [`cholesky_lower`] advanced panel by panel in turn: each panel's
+/// diagonal block is a chain of dependent square roots and divisions, and interleaving two such chains
+/// keeps the core busy during each other's latency (the measurement update factorises R, for its
+/// positive-definiteness check, and S). Results as for two separate calls; a failure of one stops it, not
+/// the other.
+#[inline(always)]
+pub(crate) fn cholesky_lower_pair(
+    (a, lda, na, srca): (&mut [f64], usize, usize, Option<(&[f64], usize)>),
+    (b, ldb, nb, srcb): (&mut [f64], usize, usize, Option<(&[f64], usize)>),
+) -> (Result<(), usize>, Result<(), usize>) {
+    let (mut ra, mut rb) = (Ok(()), Ok(()));
+    let mut jb = 0;
+    while jb < na.max(nb) {
+        if ra.is_ok() && jb < na {
+            ra = cholesky_panel(a, lda, na, srca, jb);
+        }
+        if rb.is_ok() && jb < nb {
+            rb = cholesky_panel(b, ldb, nb, srcb, jb);
+        }
+        jb += NB;
+    }
+    (ra, rb)
+}
+
+/// Panel `jb..jb+4` of [`cholesky_lower`]: reduced by the finished columns (gemm, reading the source matrix
+/// when given), its diagonal block factorised column by column, the rows below solved with [`trsm_panel`].
+#[inline(always)]
+fn cholesky_panel(a: &mut [f64], ld: usize, n: usize, src: Option<(&[f64], usize)>, jb: usize) -> Result<(), usize> {
+    let w = NB.min(n - jb);
+    let base = match src {
+        Some((c, ldc)) => Base::From(c, ldc, (jb, jb)),
+        None => Base::Acc,
+    };
+    let (done, rest) = a.split_at_mut(jb * ld);
+    // A[jb.., jb..jb+w] −= L[jb.., ..jb] L[jb..jb+w, ..jb]ᵀ.
+    gemm_nt(rest, ld, (jb, 0), done, ld, jb, done, (1, ld), jb, (n - jb, w), 0..jb, -1.0, base);
+    // The w × w diagonal block, column by column.
+    let mut lb = [[0.0f64; NB]; NB];
+    let mut inv = [0.0f64; NB];
+    for t in 0..w {
+        let j = jb + t;
+        let (panel_done, panel_rest) = rest.split_at_mut(t * ld);
+        let colj = &mut panel_rest[j..jb + w];
+        for s in 0..t {
+            let ljs = panel_done[s * ld + j];
+            axpy_sub(colj, ljs, &panel_done[s * ld + j..s * ld + jb + w]);
+        }
+        let d = colj[0];
+        if !(d > 0.0) || !d.is_finite() {
+            return Err(j);
+        }
+        // 1/√d as √d · (1/d): the square root and the division run in parallel, not one after the other.
+        let (sq, rd) = (d.sqrt(), 1.0 / d);
+        colj[0] = sq;
+        inv[t] = sq * rd;
+        for v in &mut colj[1..] {
+            *v *= inv[t];
+        }
+    }
+    for t in 0..w {
+        for q in 0..t {
+            lb[t][q] = rest[(jb + t) + q * ld];
+        }
+    }
+    // The rows below: L21 = A21 L11⁻ᵀ.
+    trsm_panel(rest, ld, jb + w..n, w, &lb, &inv);
     Ok(())
 }
 
