@@ -121,21 +121,6 @@ impl Buf {
         &mut self.data[j * self.stride..j * self.stride + rows]
     }
 
-    /// Rows `rows` of column `dst` (mutable) and of column `src` (shared), `dst != src`: the pair a column
-    /// operation `col_dst ← col_dst ± μ col_src` needs, as slices (the loop then vectorises).
-    #[inline(always)]
-    pub(crate) fn col_pair(&mut self, dst: usize, src: usize, rows: std::ops::Range<usize>) -> (&mut [f64], &[f64]) {
-        debug_assert_ne!(dst, src);
-        let s = self.stride;
-        if dst < src {
-            let (lo, hi) = self.data.split_at_mut(src * s);
-            (&mut lo[dst * s + rows.start..dst * s + rows.end], &hi[rows])
-        } else {
-            let (lo, hi) = self.data.split_at_mut(dst * s);
-            (&mut hi[rows.start..rows.end], &lo[src * s + rows.start..src * s + rows.end])
-        }
-    }
-
     /// Zeroes the leading `rows × cols` block.
     pub(crate) fn zero(&mut self, rows: usize, cols: usize) {
         for j in 0..cols {

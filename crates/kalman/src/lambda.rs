@@ -24,7 +24,7 @@ use faer::MatRef;
 
 use crate::dense::Buf;
 use crate::error::{check_finite, KalmanError, Result};
-use crate::stats::normal_cdf;
+use crate::stats::erf_nonnegative;
 
 /// Upper bound reported for the ratio q₂/q₁ (RTKLIB caps its output ratio at 999.9 as well).
 pub const RATIO_MAX: f64 = 999.9;
@@ -46,21 +46,10 @@ pub struct IlsSummary {
 
 /// Bootstrapped success rate P_s = Π_i (2Φ(1/(2√d_i)) − 1) for conditional variances d_i (cycles²).
 ///
-/// A factor with 1/(2√d_i) > 9 (d_i < 3.1e-3 cycles²) is exactly 1 in f64 (2Φ(9) − 1 = 1 − 2.3e-19, and
-/// 1 − Φ(x) < 2⁻⁵⁴ already from x ≈ 8.3), so it is not evaluated: the result is bit for bit the full
-/// product.
+/// Each factor is 2Φ(x) − 1 = erf(x/√2) = erf(1/√(8 d_i)), evaluated by [`crate::stats::erf_nonnegative`]
+/// (exactly 1 for d_i < 1/288, where 1 − erf < ½ ulp(1)).
 pub fn bootstrap_success_rate(conditional_variances: &[f64]) -> f64 {
-    conditional_variances
-        .iter()
-        .map(|&d| {
-            let x = 0.5 / d.sqrt();
-            if x > 9.0 {
-                1.0
-            } else {
-                2.0 * normal_cdf(x) - 1.0
-            }
-        })
-        .product()
+    conditional_variances.iter().map(|&d| erf_nonnegative(0.5 / (2.0 * d).sqrt())).product()
 }
 
 /// LAMBDA solver with preallocated buffers.
@@ -232,18 +221,14 @@ impl Lambda {
         let n = self.n;
         let mu = (self.l.get(i, j) + 0.5).floor();
         if mu != 0.0 {
-            // Column operations on contiguous slices (the same arithmetic as element by element).
-            let (lj, li) = self.l.col_pair(j, i, i..n);
-            for (a, b) in lj.iter_mut().zip(li) {
-                *a -= mu * b;
-            }
-            let (zj, zi) = self.z.col_pair(j, i, 0..n);
-            for (a, b) in zj.iter_mut().zip(zi) {
-                *a -= mu * b;
-            }
-            let (wi, wj) = self.w.col_pair(i, j, 0..n);
-            for (a, b) in wi.iter_mut().zip(wj) {
-                *a += mu * b;
+            // Column operations (the same arithmetic as element by element): L_j −= μ L_i (rows i..n),
+            // Z_j −= μ Z_i, W_i += μ W_j.
+            // SAFETY: i, j < n ≤ the row and column capacity of L, Z and W (checked in `reduction`), and the
+            // two columns of each pair are distinct (i ≠ j).
+            unsafe {
+                col_axpy(&mut self.l, j, i, i..n, -mu);
+                col_axpy(&mut self.z, j, i, 0..n, -mu);
+                col_axpy(&mut self.w, i, j, 0..n, mu);
             }
         }
     }
@@ -253,11 +238,9 @@ impl Lambda {
     fn perm(&mut self, j: usize, del: f64) {
         let n = self.n;
         let ld = self.l.rows_max();
-        let l = self.l.as_mut_slice();
-        assert!(j + 1 < n && (n - 1) * (ld + 1) < l.len(), "perm: out of bounds");
-        let lp = l.as_mut_ptr();
-        // SAFETY (all raw accesses below): row and column indices are < n, so every index is at most
-        // (n − 1)(ld + 1), in bounds (asserted above).
+        let lp = self.l.as_mut_slice().as_mut_ptr();
+        // SAFETY (all raw accesses below): row and column indices are < n ≤ the capacity of L, Z, W (checked
+        // in `reduction`), so every index is in bounds; swapped columns are distinct.
         let at = |i: usize, c: usize| i + c * ld;
         let l10 = unsafe { *lp.add(at(j + 1, j)) };
         let eta = self.d[j] / del;
@@ -272,16 +255,11 @@ impl Lambda {
                 *lp.add(at(j + 1, k)) = eta * a0 + lam * a1;
             }
         }
-        unsafe { *lp.add(at(j + 1, j)) = lam };
-        for k in (j + 2)..n {
-            unsafe { core::ptr::swap(lp.add(at(k, j)), lp.add(at(k, j + 1))) };
-        }
-        for m in [&mut self.z, &mut self.w] {
-            let ldm = m.rows_max();
-            let (cj, cj1) = m.as_mut_slice().split_at_mut((j + 1) * ldm);
-            for (a, b) in cj[j * ldm..j * ldm + n].iter_mut().zip(&mut cj1[..n]) {
-                core::mem::swap(a, b);
-            }
+        unsafe {
+            *lp.add(at(j + 1, j)) = lam;
+            col_swap(&mut self.l, j, j + 1, j + 2..n);
+            col_swap(&mut self.z, j, j + 1, 0..n);
+            col_swap(&mut self.w, j, j + 1, 0..n);
         }
     }
 
@@ -293,6 +271,9 @@ impl Lambda {
     #[inline(always)]
     fn reduction(&mut self) {
         let n = self.n;
+        for b in [&self.l, &self.z, &self.w] {
+            assert!(n <= b.rows_max() && n <= b.cols_max(), "reduction: capacity");
+        }
         self.z.zero(n, n);
         self.w.zero(n, n);
         for i in 0..n {
@@ -423,6 +404,46 @@ impl Lambda {
             }
         }
         Ok((norms, it))
+    }
+}
+
+/// Column `dst` += a · column `src` of `m`, rows `rows` (a plain loop: vectorised, bit-exact).
+///
+/// # Safety
+/// `dst`, `src` < the column capacity, `rows.end` ≤ the row capacity of `m`, and `dst ≠ src`.
+#[inline(always)]
+unsafe fn col_axpy(m: &mut Buf, dst: usize, src: usize, rows: core::ops::Range<usize>, a: f64) {
+    let ld = m.rows_max();
+    let p = m.as_mut_slice().as_mut_ptr();
+    let len = rows.end - rows.start;
+    let (x, y) = unsafe {
+        (
+            core::slice::from_raw_parts_mut(p.add(dst * ld + rows.start), len),
+            core::slice::from_raw_parts(p.add(src * ld + rows.start), len),
+        )
+    };
+    for (u, v) in x.iter_mut().zip(y) {
+        *u += a * v;
+    }
+}
+
+/// Swaps rows `rows` of columns `c1` and `c2` of `m`.
+///
+/// # Safety
+/// As for [`col_axpy`], with `c1 ≠ c2`.
+#[inline(always)]
+unsafe fn col_swap(m: &mut Buf, c1: usize, c2: usize, rows: core::ops::Range<usize>) {
+    let ld = m.rows_max();
+    let p = m.as_mut_slice().as_mut_ptr();
+    let len = rows.end.saturating_sub(rows.start);
+    let (x, y) = unsafe {
+        (
+            core::slice::from_raw_parts_mut(p.add(c1 * ld + rows.start), len),
+            core::slice::from_raw_parts_mut(p.add(c2 * ld + rows.start), len),
+        )
+    };
+    for (u, v) in x.iter_mut().zip(y.iter_mut()) {
+        core::mem::swap(u, v);
     }
 }
 

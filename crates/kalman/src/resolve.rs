@@ -404,8 +404,8 @@ fn fixed_solution_inline(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize
     })?;
     let ld = rw.l.as_slice();
     let t = rw.t.col_mut(0, q);
-    for c in 0..q {
-        t[c] = out.float_dd[c] - out.fixed_dd[c];
+    for ((tc, a), z) in t.iter_mut().zip(&out.float_dd[..q]).zip(&out.fixed_dd[..q]) {
+        *tc = a - z;
     }
     solve_lower(ld, ldl, q, t);
     solve_lower_transpose(ld, ldl, q, t);

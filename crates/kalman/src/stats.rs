@@ -156,6 +156,51 @@ pub fn normal_cdf(x: f64) -> f64 {
     }
 }
 
+/// erf(y) for y ≥ 0 (NaN for negative or NaN input), to ~1e-16 absolute, without the incomplete gamma
+/// function: for y < 2 the positive series erf(y) = (2/√π) e^{−y²} Σ_k (2y²)^k y / (1·3·…·(2k+1))
+/// (Abramowitz & Stegun 7.1.6; no cancellation), for y ≥ 2 erf = 1 − erfc with erfc from the Laplace
+/// continued fraction erfc(y) = e^{−y²}/√π · 1/(y + ½/(y + 1/(y + (3/2)/(y + 2/(y + …))))) (A&S 7.1.14)
+/// evaluated bottom-up at a fixed depth that makes its truncation error negligible against 1 − erfc; 1 for
+/// y > 6 (erfc(6) = 2.2e-17 < ½ ulp(1)).
+///
+/// It is the building block of [`crate::bootstrap_success_rate`], where it replaced Φ through
+/// [`regularized_gamma`] (several times faster; agrees to 2e-15, tested).
+pub fn erf_nonnegative(y: f64) -> f64 {
+    if !(y >= 0.0) {
+        return f64::NAN;
+    }
+    if y > 6.0 {
+        return 1.0;
+    }
+    const FRAC_2_SQRT_PI: f64 = core::f64::consts::FRAC_2_SQRT_PI;
+    let y2 = y * y;
+    if y < 2.0 {
+        let two_y2 = 2.0 * y2;
+        let (mut t, mut sum) = (y, y);
+        let mut k = 1.0;
+        while t > sum * 1e-17 {
+            t *= two_y2 / (2.0 * k + 1.0);
+            sum += t;
+            k += 1.0;
+        }
+        return FRAC_2_SQRT_PI * (-y2).exp() * sum;
+    }
+    // Depth: enough for 1e-17 absolute on erfc at each y (checked against the incomplete-gamma route).
+    let depth = if y < 3.0 {
+        40
+    } else if y < 4.0 {
+        24
+    } else {
+        14
+    };
+    let mut f = y;
+    for k in (1..=depth).rev() {
+        f = y + 0.5 * f64::from(k) / f;
+    }
+    let erfc = 0.5 * FRAC_2_SQRT_PI * (-y2).exp() / f;
+    1.0 - erfc
+}
+
 /// Two-sided standard normal critical value k with P(|N(0,1)| > k) = α (e.g. 3.2905 for α = 0.001), computed
 /// as √χ²_{1,α}.
 pub fn normal_critical_two_sided(alpha: f64) -> f64 {
@@ -240,6 +285,34 @@ mod tests {
             let x = chi_square_quantile_upper(a, 2);
             assert!((x - (-2.0 * f64::ln(a))).abs() < 1e-11 * x, "{x}");
         }
+    }
+
+    #[test]
+    fn erf_agrees_with_the_incomplete_gamma_route() {
+        // erf(y) = 2Φ(y√2) − 1 = P(½, y²), on a fine grid through both branches and their joins.
+        let (mut worst, mut at, mut worst_cf): (f64, f64, f64) = (0.0, 0.0, 0.0);
+        for i in 0..=6000 {
+            let y = i as f64 * 0.001;
+            let reference = regularized_gamma(0.5, y * y).0;
+            let e = erf_nonnegative(y);
+            if (e - reference).abs() > worst {
+                (worst, at) = ((e - reference).abs(), y);
+            }
+            if y >= 2.0 {
+                worst_cf = worst_cf.max((e - reference).abs());
+            }
+        }
+        // The series accumulates ~(2y² + 2)ε of relative rounding (its terms are running products):
+        // 2e-15 at y → 2; the continued-fraction branch is at the ulp level of 1.
+        assert!(worst < 2e-15, "max |erf − P(½, y²)| = {worst:e} at y = {at}");
+        assert!(worst_cf <= 4.0 * f64::EPSILON, "continued fraction: {worst_cf:e}");
+        // Known values (A&S Table 7.1): erf(0.5) = 0.520499877813047, erf(1) = 0.842700792949715,
+        // erf(2) = 0.995322265018953.
+        assert!((erf_nonnegative(0.5) - 0.520_499_877_813_047).abs() < 1e-15);
+        assert!((erf_nonnegative(1.0) - 0.842_700_792_949_715).abs() < 1e-15);
+        assert!((erf_nonnegative(2.0) - 0.995_322_265_018_953).abs() < 1e-15);
+        assert!(erf_nonnegative(-1.0).is_nan());
+        assert_eq!(erf_nonnegative(7.0), 1.0);
     }
 
     #[test]

@@ -276,7 +276,7 @@ fn gnss_problem(n: usize, seed: u64, sigma_m: f64) -> (Vec<f64>, Mat<f64>) {
             [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()]
         })
         .collect();
-    let wl = |i: usize| if i % 2 == 0 { common::L1_M } else { common::L2_M };
+    let wl = |i: usize| [common::L1_M, common::L2_M][i % 2];
     let g = Mat::from_fn(n, 3, |i, k| (los[i + 1][k] - los[0][k]) / wl(i));
     let mut q = &g * g.transpose() * (sigma_m * sigma_m);
     for i in 0..n {
@@ -293,9 +293,9 @@ fn gnss_problem(n: usize, seed: u64, sigma_m: f64) -> (Vec<f64>, Mat<f64>) {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
 
-    /// The rewritten solver reproduces the previous implementation bit for bit: same reduced factors and Z,
-    /// same candidates, squared norms, ratio and bootstrapped success rate, on GNSS-like problems of up to 32
-    /// ambiguities (beyond brute force) and on the generic small ones.
+    /// The rewritten solver reproduces the previous implementation bit for bit — same reduced factors and Z,
+    /// same candidates, squared norms and ratio — and its bootstrapped success rate to 1e-13, on GNSS-like
+    /// problems of up to 32 ambiguities (beyond brute force) and on the generic small ones.
     #[test]
     fn identical_to_the_previous_implementation(seed in any::<u64>(), n in 2usize..=32, sigma_cm in 1u32..40) {
         let (a, q) = gnss_problem(n, seed, f64::from(sigma_cm) * 0.01);
@@ -309,7 +309,9 @@ proptest! {
         prop_assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits());
         prop_assert_eq!(sn.squared_norms[1].to_bits(), so.squared_norms[1].to_bits());
         prop_assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits());
-        prop_assert_eq!(sn.bootstrap_success_rate.to_bits(), so.bootstrap_success_rate.to_bits());
+        // The success rate now evaluates its factors through erf directly (stats::erf_nonnegative, 2e-15 of
+        // the incomplete-gamma route per factor): up to 32 factors near 1.
+        prop_assert!((sn.bootstrap_success_rate - so.bootstrap_success_rate).abs() <= 1e-13 * so.bootstrap_success_rate);
         prop_assert_eq!(sn.iterations, so.iterations);
         prop_assert_eq!(new.conditional_variances(), old.conditional_variances());
         let z = new.z_matrix();
@@ -329,6 +331,6 @@ proptest! {
         prop_assert_eq!(new.second(), old.second());
         prop_assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits());
         prop_assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits());
-        prop_assert_eq!(sn.bootstrap_success_rate.to_bits(), so.bootstrap_success_rate.to_bits());
+        prop_assert!((sn.bootstrap_success_rate - so.bootstrap_success_rate).abs() <= 1e-13 * so.bootstrap_success_rate);
     }
 }

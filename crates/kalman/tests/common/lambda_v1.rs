@@ -1,7 +1,7 @@
 //! The LAMBDA implementation of rtkwave-kalman before the flat-array rewrite (commit 13235af), kept
 //! verbatim in its arithmetic as the reference the new one must reproduce bit for bit (same reduction
 //! order, same search, same back-transformation). Only the storage is a local column-major matrix type.
-#![allow(dead_code, clippy::needless_range_loop)]
+#![allow(dead_code, clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 use rtkwave_kalman::faer::MatRef;
 use rtkwave_kalman::stats::normal_cdf;
