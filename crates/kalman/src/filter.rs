@@ -1,18 +1,50 @@
-//! The Kalman filter engine: configuration, prediction (time update) and measurement update (Joseph form),
-//! with the innovation statistics of Teunissen & Salzmann (1989).
+//! The Kalman filter engine: configuration, prediction (time update) and measurement update (Cholesky or
+//! Joseph form), with the innovation statistics of Teunissen & Salzmann (1989).
 //!
 //! [`KalmanFilter`] holds the configuration and every scratch buffer (sized once at construction for the
 //! maximum state and measurement counts); the estimate itself lives in a separate [`FilterState`] value so
 //! that it can be snapshotted and restored. In steady state neither `predict` nor `update` allocates.
 //!
-//! # Measurement update (Joseph form)
+//! # Measurement update
 //!
-//! With innovation v = y − h(x̂⁻), design matrix H and measurement covariance R:
+//! With innovation v = y − h(x̂⁻), design matrix H (m × n) and measurement covariance R (its lower triangle
+//! is read):
 //!
-//! - S = H P⁻ Hᵀ + R (innovation covariance, `Q_v` in the DIA literature), factorised S = L Lᵀ;
-//! - K = P⁻ Hᵀ S⁻¹, x̂⁺ = x̂⁻ + K v;
-//! - P⁺ = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ (Joseph form: symmetric, positive semi-definite by construction
-//!   whatever the rounding of K; Bucy & Joseph 1968), then symmetrised (P + Pᵀ)/2.
+//! - U = P⁻ Hᵀ, S = H U + R (innovation covariance, `Q_v` in the DIA literature), factorised S = L Lᵀ;
+//! - Yᵀ = U L⁻ᵀ (so that K = P⁻ Hᵀ S⁻¹ = Yᵀ L⁻¹ and H P⁻ = L Y), z = L⁻¹ v;
+//! - x̂⁺ = x̂⁻ + K v = x̂⁻ + Yᵀ z, and vᵀ S⁻¹ v = zᵀ z;
+//! - P⁺ by [`FilterConfig::covariance_update`]:
+//!   - [`CovarianceUpdate::Cholesky`] (default): P⁺ = P⁻ − Yᵀ Y, i.e. P⁻ − P⁻Hᵀ S⁻¹ H P⁻, computed as a
+//!     symmetric rank-m downdate of the lower triangle and mirrored;
+//!   - [`CovarianceUpdate::Joseph`]: P⁺ = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ (Bucy & Joseph 1968), lower
+//!     triangle, mirrored.
+//!
+//! ## Why the Cholesky form is safe here
+//!
+//! The Joseph form's merit is first-order insensitivity to an error δK in the gain (P⁺ changes by
+//! O(δK²)); the short form P − K S Kᵀ with a separately computed K is first-order sensitive. The Cholesky
+//! form forms no gain: Y = L⁻¹ H P⁻ comes from a backward-stable triangular solve with the Cholesky factor
+//! of S, and P⁻ − YᵀY is then a symmetric downdate whose rounding error is bounded by c·m·ε·‖P⁻‖ (exactly
+//! symmetric: the lower triangle is computed and mirrored). It stays positive definite while
+//! λ_min(P⁺) ≫ m ε ‖P⁻‖: with the 900 m² kinematic reseed and m = 32 that is ≫ 6e-12 m², against posterior
+//! variances of 1e-6 m² and more (fixed, held ambiguities: 1e-4 cycles² and more). Every update checks the
+//! diagonal of P⁺ (> 0, finite) and fails with [`KalmanError::NotPositiveDefinite`] rather than commit a
+//! broken covariance. Measured on the simulated kinematic L1+L2 pipeline, the two forms differ by
+//! 1.3e-11 m² after the first epoch (bound 5e-11) and by < 3e-8 σ in the states over 40 epochs, with the
+//! same fixes (`tests/update_reference.rs`). The Cholesky form costs about half the arithmetic of the
+//! Joseph form (no K, no I − KH, no K R Kᵀ).
+//!
+//! ## Sparse H, small dense kernels
+//!
+//! H is handled by rows of nonzeros (`sparse`): a double difference touches 3 position columns and, for
+//! phase, 2 ambiguity columns. The columns present in most rows (the position) form a small dense block
+//! that enters U and S through the register-blocked product of [`crate::kernels`]; the ambiguity pairs
+//! (±λ) are applied as gathers. The dense factorisations and solves are hand-written (see
+//! [`crate::kernels`] for why not faer at these sizes), and the numerical core is compiled twice, for the
+//! x86-64 baseline and with AVX2 (chosen at run time): both give the same numbers bit for bit.
+//!
+//! Of the [`UpdateOutput`], the w-tests (which need diag(S⁻¹), O(m³/6)) and the full S are computed on
+//! first request after an update; the pipeline reads neither, and the update itself stays O(m² n + m³/3).
 //!
 //! # Local Overall Model test (LOM)
 //!
@@ -487,8 +519,9 @@ impl KalmanFilter {
         Ok(&self.out)
     }
 
-    /// Measurement update (Joseph form, module docs) from innovations v (m), design matrix H (m × n, n =
-    /// `state.dim()`) and full measurement covariance R (m × m, symmetric positive definite).
+    /// Measurement update (module docs) from innovations v (m), design matrix H (m × n, n = `state.dim()`;
+    /// scanned for its nonzeros) and measurement covariance R (m × m, symmetric positive definite; its lower
+    /// triangle is read).
     ///
     /// On error (dimension mismatch, NaN/∞ input, R or S not positive definite, capacity) the state is left
     /// unchanged and the contents of [`Self::last_update`] are unspecified. With m = 0 the state is unchanged

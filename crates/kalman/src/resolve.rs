@@ -345,7 +345,7 @@ impl KalmanFilter {
 
     /// Fix-and-hold: applies the last accepted fix to `state` as pseudo-measurements
     /// N_sat − N_ref = ǎ with variance [`AmbiguityConfig::hold_variance_cycles2`], through an ordinary
-    /// (Joseph-form) update. Pairs whose keys left the state since the resolve are skipped.
+    /// update ([`crate::FilterConfig::covariance_update`]). Pairs whose keys left the state since the resolve are skipped.
     pub fn hold(&mut self, state: &mut FilterState) -> Result<()> {
         self.check_state(state)?;
         if self.resolve.out.status != FixStatus::Fixed {
