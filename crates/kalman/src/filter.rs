@@ -751,12 +751,26 @@ fn numeric_inline(
     {
         let lds = s_out.rows_max();
         let (sd, ud) = (s_out.as_mut_slice(), u.as_slice());
-        let mut cb = 0;
-        while cb < m {
-            let w = 4.min(m - cb);
-            let base = Base::From(rd, ldr, (cb, cb));
-            gemm_nt(sd, lds, (cb, cb), hd, ldh, cb, ud, (ldn, 1), cb, (m - cb, w), 0..nd, 1.0, base);
-            cb += w;
+        if nd == 3 {
+            // The usual DD model (3 position columns): column i of S, rows i..m, in one pass,
+            // R_ri + (Hd_r0 U_0i + Hd_r1 U_1i + Hd_r2 U_2i) — the same sums, in the same order, as the gemm.
+            let (h0, h1, h2) = (&hd[..m], &hd[ldh..ldh + m], &hd[2 * ldh..2 * ldh + m]);
+            for i in 0..m {
+                let (u0, u1, u2) = (ud[i * ldn], ud[i * ldn + 1], ud[i * ldn + 2]);
+                let si = &mut sd[i * lds + i..i * lds + m];
+                let ri = &rd[i * ldr + i..i * ldr + m];
+                for ((((sv, &rv), &a), &b), &c) in si.iter_mut().zip(ri).zip(&h0[i..]).zip(&h1[i..]).zip(&h2[i..]) {
+                    *sv = rv + (a * u0 + b * u1 + c * u2);
+                }
+            }
+        } else {
+            let mut cb = 0;
+            while cb < m {
+                let w = 4.min(m - cb);
+                let base = Base::From(rd, ldr, (cb, cb));
+                gemm_nt(sd, lds, (cb, cb), hd, ldh, cb, ud, (ldn, 1), cb, (m - cb, w), 0..nd, 1.0, base);
+                cb += w;
+            }
         }
         if let Some((rows, pc, pv)) = sp.pairs() {
             // At most two sparse entries per row (a DD phase row: ±λ on two ambiguities), padded with zeros.
