@@ -299,7 +299,7 @@ impl MeasurementModel {
                 sp.push_row(n, (0..n).map(|j| (j, self.h.get(i, j))))?;
             } else {
                 let cols = &self.row_cols[i * ROW_PATTERN_MAX..i * ROW_PATTERN_MAX + usize::from(k)];
-                sp.push_row(n, cols.iter().map(|&j| (j as usize, self.h.get(i, j as usize))))?;
+                sp.push_row_at(n, self.h.as_slice(), self.h.rows_max(), i, cols)?;
             }
         }
         sp.finish();

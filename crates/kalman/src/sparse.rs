@@ -85,54 +85,45 @@ impl RowSparse {
         (&self.col[a..b], &self.val[a..b])
     }
 
-    /// Chooses nd and fills the dense block and the row splits (after the rows are built).
+    /// Chooses nd and fills the dense block, the row splits and the pairs (after the rows are built).
     pub(crate) fn finish(&mut self) {
         let m = self.m;
         let ld = self.ptr.len() - 2;
+        let nnz = self.ptr[m];
         let mut counts = [0usize; DENSE_COLS_MAX];
-        for i in 0..m {
-            let (a, b) = (self.ptr[i], self.ptr[i + 1]);
-            for &c in &self.col[a..b] {
-                if c < DENSE_COLS_MAX {
-                    counts[c] += 1;
-                }
+        for &c in &self.col[..nnz] {
+            if c < DENSE_COLS_MAX {
+                counts[c] += 1;
             }
         }
         let nd = counts.iter().take_while(|&&k| k > 0 && 2 * k >= m).count();
         self.nd = nd;
-        for c in 0..nd {
-            self.hd[c * ld..c * ld + m].fill(0.0);
-        }
-        for i in 0..m {
-            let (a, b) = (self.ptr[i], self.ptr[i + 1]);
-            let mut k = a;
-            while k < b && self.col[k] < nd {
-                self.hd[i + self.col[k] * ld] = self.val[k];
-                k += 1;
-            }
-            self.split[i] = k;
-        }
+        self.hd[..nd * ld].fill(0.0);
         self.pairs = true;
         self.pair_rows.clear();
         self.pair_col.clear();
         self.pair_val.clear();
         for i in 0..m {
-            let (a, b) = (self.split[i], self.ptr[i + 1]);
-            if b - a > 2 {
+            let (a, b) = (self.ptr[i], self.ptr[i + 1]);
+            let (cols, vals) = (&self.col[a..b], &self.val[a..b]);
+            let dense = cols.iter().take_while(|&&c| c < nd).count();
+            for (&c, &v) in cols[..dense].iter().zip(vals) {
+                self.hd[i + c * ld] = v;
+            }
+            self.split[i] = a + dense;
+            let rest = b - a - dense;
+            if rest > 2 {
                 self.pairs = false;
-                break;
+            } else if rest > 0 && self.pairs {
+                let (mut c, mut v) = ([0usize; 2], [0.0f64; 2]);
+                for t in 0..rest {
+                    c[t] = cols[dense + t];
+                    v[t] = vals[dense + t];
+                }
+                self.pair_rows.push(i);
+                self.pair_col.push(c);
+                self.pair_val.push(v);
             }
-            if b == a {
-                continue;
-            }
-            let (mut c, mut v) = ([0usize; 2], [0.0f64; 2]);
-            for (t, k) in (a..b).enumerate() {
-                c[t] = self.col[k];
-                v[t] = self.val[k];
-            }
-            self.pair_rows.push(i);
-            self.pair_col.push(c);
-            self.pair_val.push(v);
         }
     }
 
@@ -218,6 +209,30 @@ impl RowSparse {
                 self.val[at] = v;
                 at += 1;
             }
+        }
+        self.m = i + 1;
+        self.ptr[i + 1] = at;
+        Ok(())
+    }
+
+    /// Appends row `row` of a column-major H (`h`, stride `ld`) restricted to the columns `cols` (ascending):
+    /// its nonzeros; a non-finite value is an error naming "H" (row-major index).
+    #[inline]
+    pub(crate) fn push_row_at(&mut self, n: usize, h: &[f64], ld: usize, row: usize, cols: &[u32]) -> Result<()> {
+        let i = self.m;
+        let mut at = self.ptr[i];
+        let mut finite = true;
+        for &c in cols {
+            let c = c as usize;
+            let v = h[row + c * ld];
+            finite &= v.is_finite();
+            self.col[at] = c;
+            self.val[at] = v;
+            at += usize::from(v != 0.0);
+        }
+        if !finite {
+            let c = cols.iter().map(|&c| c as usize).find(|&c| !h[row + c * ld].is_finite()).unwrap_or(0);
+            return Err(KalmanError::NonFinite { what: "H", index: i * n + c });
         }
         self.m = i + 1;
         self.ptr[i + 1] = at;
