@@ -38,9 +38,9 @@
 //!
 //! H is handled by rows of nonzeros (`sparse`): a double difference touches 3 position columns and, for
 //! phase, 2 ambiguity columns. The columns present in most rows (the position) form a small dense block
-//! that enters U and S through the register-blocked product of [`crate::kernels`]; the ambiguity pairs
+//! that enters U and S through the register-blocked product of the private `kernels` module; the ambiguity pairs
 //! (±λ) are applied as gathers. The dense factorisations and solves are hand-written (see
-//! [`crate::kernels`] for why not faer at these sizes), and the numerical core is compiled twice, for the
+//! `kernels` for why not faer at these sizes), and the numerical core is compiled twice, for the
 //! x86-64 baseline and with AVX2 (chosen at run time): both give the same numbers bit for bit.
 //!
 //! Of the [`UpdateOutput`], the w-tests (which need diag(S⁻¹), O(m³/6)) and the full S are computed on

@@ -242,6 +242,9 @@ pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize, src: Option<(&[
     Ok(())
 }
 
+/// One factorisation for [`cholesky_lower_pair`]: (matrix, stride, dimension, source as in [`cholesky_lower`]).
+pub(crate) type CholeskyJob<'a> = (&'a mut [f64], usize, usize, Option<(&'a [f64], usize)>);
+
 /// Two independent factorisations of [`cholesky_lower`] advanced panel by panel in turn: each panel's
 /// diagonal block is a chain of dependent square roots and divisions, and interleaving two such chains
 /// keeps the core busy during each other's latency (the measurement update factorises R, for its
@@ -249,8 +252,8 @@ pub(crate) fn cholesky_lower(a: &mut [f64], ld: usize, n: usize, src: Option<(&[
 /// the other.
 #[inline(always)]
 pub(crate) fn cholesky_lower_pair(
-    (a, lda, na, srca): (&mut [f64], usize, usize, Option<(&[f64], usize)>),
-    (b, ldb, nb, srcb): (&mut [f64], usize, usize, Option<(&[f64], usize)>),
+    (a, lda, na, srca): CholeskyJob<'_>,
+    (b, ldb, nb, srcb): CholeskyJob<'_>,
 ) -> (Result<(), usize>, Result<(), usize>) {
     let (mut ra, mut rb) = (Ok(()), Ok(()));
     let mut jb = 0;

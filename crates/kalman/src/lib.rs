@@ -10,15 +10,23 @@
 //! | [`state`] | [`FilterState`]: x, P and the single-difference ambiguity bookkeeping, one `Clone` value |
 //! | [`dynamics`] | rover models (static, kinematic, constant velocity / acceleration), ENU process noise |
 //! | [`measurement`] | [`MeasurementModel`]: innovation, H, R; the DD-on-SD-ambiguity row mapping |
-//! | [`filter`] | [`KalmanFilter`]: predict, Joseph-form update, LOM test and w-tests |
+//! | [`filter`] | [`KalmanFilter`]: predict, measurement update (Cholesky or Joseph form, [`CovarianceUpdate`]), LOM test and w-tests |
 //! | [`lambda`] | LAMBDA / MLAMBDA integer least squares, ratio, bootstrapped success rate |
 //! | [`resolve`] | DD ambiguities from SD states, ratio test, partial fixing, fixed solution, fix-and-hold |
-//! | [`stats`] | χ² quantile, regularised gamma, normal distribution |
+//! | [`stats`] | χ² quantile, regularised gamma, normal distribution, erf |
 //! | [`error`] | [`KalmanError`] |
+//! | `sparse` (private) | H by rows of nonzeros, its dense position block and ambiguity pairs |
+//! | `kernels` (private) | hand-written small dense kernels (blocked product, Cholesky, triangular solves) |
+//! | `dense` (private) | preallocated column-major buffers |
 //!
 //! Typical epoch: [`KalmanFilter::predict`] → add/reset/remove ambiguities on the [`FilterState`] → fill a
 //! [`MeasurementModel`] → [`KalmanFilter::update`] → [`KalmanFilter::resolve`] → optionally
 //! [`KalmanFilter::hold`]. All scratch is preallocated: none of these allocates in steady state.
+//!
+//! Performance (see `README.md` in this crate for the method and the figures): the update works on the
+//! nonzeros of H with hand-written kernels (AVX2 when available, identical results), 9-satellite L1+L2 in
+//! ≈ 7.6 µs including the model fill (was ≈ 20 µs); LAMBDA for 16 ambiguities ≈ 9 µs (was ≈ 16 µs),
+//! bit-identical to the previous solver.
 //!
 //! ```
 //! use rtkwave_kalman::*;

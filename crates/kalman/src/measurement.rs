@@ -213,6 +213,21 @@ impl MeasurementModel {
         Ok(())
     }
 
+    /// Fills all of R from `cov(a, b)`, evaluated once per pair b ≤ a (lower triangle) and mirrored: the
+    /// m(m+1)/2-call equivalent of calling [`Self::set_r`] for every (a, b).
+    pub fn set_r_with(&mut self, mut cov: impl FnMut(usize, usize) -> f64) {
+        let m = self.m;
+        let rs = self.r.rows_max();
+        let rd = self.r.as_mut_slice();
+        for b in 0..m {
+            for a in b..m {
+                let v = cov(a, b);
+                rd[a + b * rs] = v;
+                rd[b + a * rs] = v;
+            }
+        }
+    }
+
     /// Sets the innovation of row i.
     pub fn set_innovation(&mut self, i: usize, value: f64) -> Result<()> {
         self.check_index("innovation", i, self.m)?;

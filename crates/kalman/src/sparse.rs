@@ -116,10 +116,8 @@ impl RowSparse {
                 self.pairs = false;
             } else if rest > 0 && self.pairs {
                 let (mut c, mut v) = ([0usize; 2], [0.0f64; 2]);
-                for t in 0..rest {
-                    c[t] = cols[dense + t];
-                    v[t] = vals[dense + t];
-                }
+                c[..rest].copy_from_slice(&cols[dense..]);
+                v[..rest].copy_from_slice(&vals[dense..]);
                 self.pair_rows.push(i);
                 self.pair_col.push(c);
                 self.pair_val.push(v);

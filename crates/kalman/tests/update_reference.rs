@@ -336,3 +336,21 @@ fn fixed_solution_matches_reference() {
     }
     assert!(checked > 10, "only {checked} fixed epochs");
 }
+
+/// `set_r_with` fills the same R as `set_r` for every pair.
+#[test]
+fn set_r_with_equals_set_r() {
+    let Problem { meas, .. } = problem(9, Dynamics::Static, 5, 2, CovarianceUpdate::Cholesky);
+    let r = meas.r().to_owned();
+    let mut other = meas.clone();
+    let m = r.nrows();
+    other.set_r_with(|a, b| r[(a, b)]);
+    assert_eq!(other.r().to_owned(), r);
+    let mut calls = 0;
+    other.set_r_with(|a, b| {
+        calls += 1;
+        assert!(b <= a);
+        r[(a, b)]
+    });
+    assert_eq!(calls, m * (m + 1) / 2);
+}
