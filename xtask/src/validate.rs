@@ -228,9 +228,10 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     let all = checks.iter().all(Check::pass);
     let doc = format!(
         "# Validation\n\nWritten by `cargo xtask validate{}` (seeds: {seeds}). Every row is a bar from the issues; \
-         the run exits non-zero when one fails.\n\n{table}\n{}\n",
+         the run exits non-zero when one fails.\n\n{table}\n{}\n{}",
         if quick { " --quick" } else { "" },
-        notes.iter().map(|n| format!("- {n}\n")).collect::<String>()
+        notes.iter().map(|n| format!("- {n}\n")).collect::<String>(),
+        crate::validate_sim::S1_READING
     );
     let path = workspace_root().join("docs/VALIDATION.md");
     let tmp = path.with_extension("md.tmp");

@@ -12,6 +12,34 @@ use crate::workspace_root;
 use serde_json::Value;
 use std::path::Path;
 
+/// What the S1 rows mean (appended to docs/VALIDATION.md).
+pub const S1_READING: &str = "## Reading the S1 rows
+
+S1 parks the rover 2 m from a bus for 400 s, moves it 3 m, and parks it for 590 s (L1 only, 1 Hz). The code
+multipath of a parked antenna is a bias of up to ≈ 1 m that changes over minutes. In kinematic mode that bias
+goes into the float ambiguities, and no epoch-k residual correction can take it out: the residual of a
+least-squares fit is orthogonal to the fitted model, so subtracting it moves the solution only through the
+filter's prior (measured: the paper's literal step raises the truth error, UPC L1 3.1 → 14.9 cm, S0 8.0 →
+37.8 cm). The default WAV corrects only from the first fix on, so on S1 it equals Standard.
+
+The opt-in code weighting (`--wav-code-weighting on`) de-weights the biased codes instead, which brings the first
+fix under 7 minutes with no wrong fix (seeds 1–10: 327–353 s against Standard's 392–467 s) and the
+baseline-length RMS error to ≈ 0.55 of Standard's. The bar of one third is not reached, and cannot be with an
+L1-only kinematic float: even with no multipath at all (S0) the first fix takes 106 s, and allowing a fix with a
+single redundant ambiguity (`min_fix_redundancy = 1`, first fix 150 s on every seed, no wrong fix) still leaves
+the ratio at 0.42–0.55, because the float epochs before any fix dominate both RMS values. Inflating the weights
+100× or 10⁴× more, or changing the noise gate, does not move the first fix: after the codes are de-weighted,
+what holds it at ≈ 340 s is the fix validation (from ≈ 150 s the partial fix of 4 ambiguities passes the ratio
+test and the success rate, and rule 1 rejects it for lack of redundancy).
+
+Calibration against the paper: with α = 0.3, a 2 m plate, code σ 0.25/0.10 m and phase σ 1.8/0.4 mm
+(`testdata/scenarios/s1.toml`), Standard's DD residual RMS is 0.75 m (PR; pairs 0.57–1.08 m) and 2.7–2.9 mm
+(CP; pairs 1.7–3.6 mm), the levels METHOD-NOTES §6.5 derives for the paper's factors (DD PR multipath ≈ 1.3×
+the DD noise). The residual factor Standard/WAV is ≈ 1.05 here, not the paper's 2.3–3.1 (PR) and 1.8–4.3 (CP),
+because the default WAV corrects fixed epochs only; the paper's literal step reaches such factors (UPC L1: PR
+÷5.9, CP ÷3.6) while raising the truth error, which is why residual factors are not evidence.
+";
+
 /// Pooled DD residual RMS over the pairs of one observable in a summary's `pairs` (epoch-weighted), with the
 /// smallest and largest per-pair RMS, m.
 fn residual_levels(summary: &Value, observable: &str) -> Option<(f64, f64, f64)> {
@@ -33,8 +61,8 @@ fn residual_levels(summary: &Value, observable: &str) -> Option<(f64, f64, f64)>
 
 /// One line of the S1 calibration note: Standard's residual levels (the paper's Tables 2–3 "standard" columns
 /// are what the scenario is calibrated against) and the residual-RMS factor Standard/WAV.
-fn calibration_note(seed: u64, standard: &Value, wavelet: &Value) -> String {
-    let mut line = format!("S1 seed {seed}:");
+fn calibration_note(label: &str, standard: &Value, wavelet: &Value) -> String {
+    let mut line = format!("{label}:");
     for (obs, unit, scale) in [("PR", "m", 1.0), ("CP", "mm", 1000.0)] {
         if let (Some((s, lo, hi)), Some((w, _, _))) = (residual_levels(standard, obs), residual_levels(wavelet, obs)) {
             line.push_str(&format!(
@@ -163,6 +191,7 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
             runs += 2;
             wrong += json_get(&res[0], "wrong_fixes").unwrap_or(f64::NAN)
                 + json_get(&res[1], "wrong_fixes").unwrap_or(f64::NAN);
+            let mut cw_note = None;
             if let Some(cw) = res.get(2) {
                 cw_runs += 1;
                 cw_wrong += json_get(cw, "wrong_fixes").unwrap_or(f64::NAN);
@@ -172,10 +201,7 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
                     cw_bl_ratio.push(b / a);
                 }
                 cw_ttff_max = cw_ttff_max.max(json_get(cw, "ttff_s").unwrap_or(f64::INFINITY));
-                calibration.push(format!(
-                    "S1 seed {seed} with --wav-code-weighting on: {}",
-                    calibration_note(seed, &res[0], cw)
-                ));
+                cw_note = Some(calibration_note(&format!("S1 seed {seed}, --wav-code-weighting on"), &res[0], cw));
             }
             if name == "s0" {
                 if let (Some(a), Some(b)) = (json_get(&res[0], "error_3d_rms_m"), json_get(&res[1], "error_3d_rms_m")) {
@@ -188,7 +214,8 @@ pub fn sim_checks(bin: &Path, out: &Path, seeds: u64, _quick: bool, checks: &mut
                     s1_bl_ratio.push(b / a);
                 }
                 s1_ttff_max = s1_ttff_max.max(json_get(&res[1], "ttff_s").unwrap_or(f64::INFINITY));
-                calibration.push(calibration_note(seed, &res[0], &res[1]));
+                calibration.push(calibration_note(&format!("S1 seed {seed}"), &res[0], &res[1]));
+                calibration.extend(cw_note.take());
             }
         }
     }
