@@ -8,7 +8,7 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::{Scenario, L1_M, L2_M};
-use rtkwave_kalman::{Dynamics, FilterConfig, KalmanFilter, Prediction};
+use rtkwave_kalman::{CovarianceUpdate, Dynamics, FilterConfig, KalmanFilter, Prediction};
 
 struct Counting;
 
@@ -50,15 +50,17 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn steady_state_epochs_do_not_allocate() {
-    for dynamics in [
-        Dynamics::Kinematic { position_variance_m2: 900.0 },
-        Dynamics::ConstantAcceleration { jerk_psd_enu_m2_s5: [0.1, 0.1, 0.01] },
+    for (dynamics, form) in [
+        (Dynamics::Kinematic { position_variance_m2: 900.0 }, CovarianceUpdate::Cholesky),
+        (Dynamics::ConstantAcceleration { jerk_psd_enu_m2_s5: [0.1, 0.1, 0.01] }, CovarianceUpdate::Cholesky),
+        (Dynamics::Kinematic { position_variance_m2: 900.0 }, CovarianceUpdate::Joseph),
     ] {
         let sats = 9;
         let mut sc = Scenario::new(sats, &[L1_M, L2_M], 21);
         let mut cfg = FilterConfig::new(dynamics);
         cfg.max_ambiguities = 2 * sats;
         cfg.max_measurements = 4 * sats;
+        cfg.covariance_update = form;
         let mut kf = KalmanFilter::new(cfg).unwrap();
         let mut st = kf.initial_state(sc.truth_m, 100.0).unwrap();
         sc.add_ambiguities(&mut st);
