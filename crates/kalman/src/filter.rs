@@ -719,7 +719,9 @@ fn numeric_inline(
     let m = v.len();
     let Workspace { sp, rsym, lr, u, dx, pn, k, a, b, kr, .. } = ws;
     let UpdateOutput { s: s_out, l, z, residuals, w: w_lazy, s_full, .. } = out;
+    // The lazily computed outputs belong to the previous update.
     let _ = s_full.take();
+    let _ = w_lazy.take();
     let ldm = l.rows_max();
     // R: the model's buffer, or the copy in `rsym`.
     let (rd, ldr) = match r_ext {
@@ -939,7 +941,6 @@ fn numeric_inline(
     let res = &mut residuals[..m];
     res.copy_from_slice(v);
     sp.sub_mul_vec(dx, res);
-    // w-tests: on demand (`UpdateOutput::w_tests`).
-    let _ = w_lazy.take();
+    // w-tests: on demand (`UpdateOutput::w_tests`, from L and z).
     Ok(norm2)
 }
