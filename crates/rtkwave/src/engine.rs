@@ -654,16 +654,17 @@ impl Engine {
             }
             self.used_rows.push(i);
         }
-        let m = self.used_rows.len();
-        for a in 0..m {
-            for b in 0..m {
-                self.model.set_r(a, b, self.dd.cov(self.used_rows[a], self.used_rows[b]))?;
+        // R = D Q_SD Dᵀ of the rows used (symmetric: the lower triangle, mirrored), plus the code weighting's
+        // inflation on the diagonal.
+        let (dd, rows, inflation) = (&self.dd, &self.used_rows, &self.inflation_m2);
+        self.model.set_r_with(|a, b| {
+            let v = dd.cov(rows[a], rows[b]);
+            if a == b {
+                v + inflation[rows[a]]
+            } else {
+                v
             }
-            let extra = self.inflation_m2[self.used_rows[a]];
-            if extra > 0.0 {
-                self.model.set_r(a, a, self.dd.cov(self.used_rows[a], self.used_rows[a]) + extra)?;
-            }
-        }
+        });
         self.filter.update(state, &self.model)?;
         Ok(())
     }
