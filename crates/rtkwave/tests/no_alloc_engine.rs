@@ -15,19 +15,26 @@ use rtkwave_orbit::EphemerisStore;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
-    // Count only on the thread that runs the engine: the harness's own threads allocate at will.
+    // Count only on the thread that runs the engine: the harness's own threads allocate at will. The count is
+    // per thread too: the tests run in parallel, and `the_counter_sees_allocations` allocates on purpose.
     static COUNTING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
 }
 
 fn counting() -> bool {
     COUNTING.try_with(Cell::get).unwrap_or(false)
+}
+
+fn count_one() {
+    let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
 }
 
 fn set_counting(on: bool) {
@@ -37,7 +44,7 @@ fn set_counting(on: bool) {
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         if counting() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         unsafe { System.alloc(layout) }
     }
@@ -46,13 +53,13 @@ unsafe impl GlobalAlloc for Counting {
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
         if counting() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         if counting() {
-            ALLOCS.fetch_add(1, Ordering::Relaxed);
+            count_one();
         }
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -140,20 +147,20 @@ fn allocations(freq: &str, multipath: &str) -> Option<(usize, usize, usize)> {
         engine.process(&inputs.base.epochs[x.base_index], &inputs.rover.epochs[x.rover_index]);
     }
     let (mut solutions, mut worst) = (0, (0usize, 0usize));
-    ALLOCS.store(0, Ordering::Relaxed);
+    ALLOCS.with(|c| c.set(0));
     for (k, x) in m[half..].iter().enumerate() {
-        let before = ALLOCS.load(Ordering::Relaxed);
+        let before = allocs();
         set_counting(true);
         let sol = engine.process(&inputs.base.epochs[x.base_index], &inputs.rover.epochs[x.rover_index]);
         let ok = sol.has_solution();
         set_counting(false);
         solutions += ok as usize;
-        let n = ALLOCS.load(Ordering::Relaxed) - before;
+        let n = allocs() - before;
         if n > worst.1 {
             worst = (half + k, n);
         }
     }
-    let total = ALLOCS.load(Ordering::Relaxed);
+    let total = allocs();
     if total > 0 {
         eprintln!("{freq} {multipath}: worst epoch {} with {} allocations", worst.0, worst.1);
     }
@@ -190,10 +197,10 @@ fn wavelet_l1l2_does_not_allocate_per_epoch() {
 #[test]
 fn the_counter_sees_allocations() {
     // Positive control: the counting allocator is installed and counts on this thread.
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     set_counting(true);
     let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(16));
     set_counting(false);
     drop(v);
-    assert!(ALLOCS.load(Ordering::Relaxed) > before);
+    assert!(allocs() > before);
 }
