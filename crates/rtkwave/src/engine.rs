@@ -3,14 +3,18 @@
 //! [`Engine::process`] maps (state, base epoch, rover epoch) → (state, [`EpochSolution`]).
 //!
 //! Per epoch (de Souza, Monico & Pagamisse 2009, §2–3; RTKLIB `relpos` for the bookkeeping):
-//! 1. rover single point position (code, `rtkwave-orbit`): the kinematic seed and the rover clock;
+//! 1. the epoch's satellite states, one exact evaluation per satellite (`rtkwave_orbit::EpochStates`, shared
+//!    with step 3), and the rover single point position from them (code, seeded with the previous epoch's
+//!    position and clock): the kinematic seed and the rover clock;
 //! 2. Kalman prediction (`rtkwave-kalman`): static, kinematic (position re-seeded at the SPP) or constant
 //!    velocity;
 //! 3. double differences at the predicted rover position (`rtkwave-differencing`): paper eqs. 2.4–2.5, with
 //!    the correlated covariance R = D Q_SD Dᵀ and slip flags;
 //! 4. ambiguity bookkeeping: one single-difference ambiguity per satellite and frequency, added on a new
 //!    channel, re-initialised on a slip from (Φ_SD − P_SD/λ), removed when the satellite is lost;
-//! 5. float update (EKF, Joseph form), a-posteriori DD residuals per pair and the LOM statistic;
+//! 5. float update (EKF, Cholesky form), a-posteriori DD residuals per pair and the LOM statistic; with the
+//!    opt-in WAV code weighting (`multipath.code_weighting`) the code DD variances are inflated first from the
+//!    low-frequency part of their float-residual series (`Engine::code_weights`);
 //! 6. WAV only: the estimated multipath per pair is subtracted from the DD observables. The series are fed
 //!    either with the residuals of the uncorrected observables against the fixed solution after step 7, the
 //!    estimate correcting the next epoch (`multipath.residuals = "fixed"`, default; `"cmc"` takes the code's
