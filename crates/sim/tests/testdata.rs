@@ -1,9 +1,29 @@
 //! The committed `testdata/sim/s1` files are exactly what the simulator produces from
 //! `testdata/scenarios/s1.toml`, and they carry the truth they claim (read through `rtkwave-rinex-io`).
+//!
+//! Gzip files are compared after decompression: the compressed bytes depend on flate2's deflate backend, which
+//! cargo's feature unification chooses per build (miniz_oxide alone, zlib-rs when `rtkwave-rinex-io` is in the
+//! graph), while the simulator's output is the decompressed text.
 
 mod common;
 use common::{temp_dir, workspace_root};
 use rtkwave_sim::{simulate, write, Scenario};
+use std::io::Read;
+use std::path::Path;
+
+/// The file's content: its bytes, or for `.gz` its decompressed bytes.
+fn content(path: &Path) -> Vec<u8> {
+    let raw = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    if path.extension().is_some_and(|e| e == "gz") {
+        let mut out = Vec::new();
+        flate2::read::GzDecoder::new(&raw[..])
+            .read_to_end(&mut out)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        out
+    } else {
+        raw
+    }
+}
 
 #[test]
 fn committed_s1_matches_a_fresh_simulation() {
@@ -15,8 +35,8 @@ fn committed_s1_matches_a_fresh_simulation() {
     let files = write(&sim, &fresh).unwrap();
     for f in &files {
         let name = f.file_name().unwrap();
-        let a = std::fs::read(f).unwrap();
-        let b = std::fs::read(committed.join(name)).unwrap_or_else(|e| panic!("testdata/sim/s1/{name:?}: {e}"));
+        let a = content(f);
+        let b = content(&committed.join(name));
         assert!(
             a == b,
             "testdata/sim/s1/{name:?} differs from a fresh simulation ({} vs {} bytes); regenerate with \
