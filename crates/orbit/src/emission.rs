@@ -34,14 +34,31 @@ pub struct Emission<'a> {
 
 /// The GPS time of emission for a pseudorange measured at receiver time tag `t_rx` using one record.
 pub fn emission_time(eph: &GpsEphemeris, t_rx: GpsTime, pseudorange_m: f64) -> Result<GpsTime, OrbitError> {
-    if !(pseudorange_m.is_finite() && (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(&pseudorange_m)) {
-        return Err(OrbitError::ImplausiblePseudorange { sat: eph.sat, time: t_rx, pseudorange_m });
+    check_pseudorange(eph.sat, t_rx, pseudorange_m)?;
+    emission_time_with(t_rx, pseudorange_m, |t| broadcast::clock_at(eph, t).map(|(dt_sv, _)| dt_sv))
+}
+
+/// `pseudorange_m` is a plausible GNSS pseudorange ([`PSEUDORANGE_MIN_M`]..=[`PSEUDORANGE_MAX_M`]).
+pub fn check_pseudorange(sat: SatId, t_rx: GpsTime, pseudorange_m: f64) -> Result<(), OrbitError> {
+    if pseudorange_m.is_finite() && (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(&pseudorange_m) {
+        Ok(())
+    } else {
+        Err(OrbitError::ImplausiblePseudorange { sat, time: t_rx, pseudorange_m })
     }
+}
+
+/// The fixed-point iteration of the module docs, t = (t_rx − P/c) − Δt_sv(t), with the satellite clock
+/// `clock_s(t)` supplied by the caller (one record's polynomial, or an expansion of it); its error when the
+/// clock is not available at an iterate.
+pub fn emission_time_with<E>(
+    t_rx: GpsTime,
+    pseudorange_m: f64,
+    mut clock_s: impl FnMut(GpsTime) -> Result<f64, E>,
+) -> Result<GpsTime, E> {
     let t_sv = t_rx.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
     let mut t = t_sv;
     for _ in 0..EMISSION_PASSES {
-        let (dt_sv, _) = broadcast::clock_at(eph, t)?;
-        let next = t_sv.add_s(-dt_sv);
+        let next = t_sv.add_s(-clock_s(t)?);
         if next == t {
             // A fixed point of the (1 ns resolution) time: further passes would repeat this very value.
             break;

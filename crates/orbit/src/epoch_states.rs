@@ -20,7 +20,7 @@
 //! t₀ is the satellite-clock emission time t_rx − P/c of the first code of the rover epoch: the true emission
 //! times sought are within the satellite clock offset (≤ 1 ms) of it.
 
-use crate::emission::{Emission, PSEUDORANGE_MAX_M, PSEUDORANGE_MIN_M};
+use crate::emission::{check_pseudorange, emission_time_with, Emission};
 use crate::{broadcast, EphemerisStore, OrbitError};
 use rtkwave_core::constants::{EARTH_ROTATION_RAD_S, GM_GPS_M3_S2, SPEED_OF_LIGHT_M_S, WGS84_A_M};
 use rtkwave_core::{Constellation, Ecef, GpsEphemeris, GpsTime, ObsEpoch, SatId, SatState};
@@ -29,8 +29,6 @@ use rtkwave_core::{Constellation, Ecef, GpsEphemeris, GpsTime, ObsEpoch, SatId, 
 pub const MAX_EXPANSION_S: f64 = 0.02;
 /// Second zonal harmonic of the Earth's gravity field (EGM96 / WGS 84 J₂ = −√5·C̄₂₀).
 pub const J2: f64 = 1.082_626_683_553_15e-3;
-/// Passes of the emission-time iteration on the expanded clock (as [`crate::emission::emission_time`]).
-const EMISSION_PASSES: usize = 3;
 
 /// One satellite's state at its reference instant, with the record it came from.
 #[derive(Debug, Clone, Copy)]
@@ -114,7 +112,7 @@ impl EpochStates {
                 .iter()
                 .find(|(code, v)| code.0[0] == b'C' && v.value.is_finite())
                 .map(|(_, v)| v.value)
-                .filter(|p| (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(p))
+                .filter(|p| check_pseudorange(obs.sat, epoch.time, *p).is_ok())
             else {
                 continue;
             };
@@ -159,7 +157,7 @@ impl EpochStates {
     }
 
     /// [`EphemerisStore::emission_state`] served from the table: the emission time by the same fixed-point
-    /// iteration ([`crate::emission::emission_time`]) on the expanded clock, the state by the expansion; the
+    /// iteration ([`crate::emission::emission_time_with`]) on the expanded clock, the state by the expansion; the
     /// store's exact evaluation when the table cannot serve (`t_rx` is not its selection time, the satellite is
     /// missing, or the emission is beyond [`MAX_EXPANSION_S`]).
     pub fn emission_state<'a>(
@@ -171,19 +169,10 @@ impl EpochStates {
     ) -> Result<Emission<'a>, OrbitError> {
         let entry = if t_rx == self.t_select { self.get(sat) } else { None };
         let Some(entry) = entry else { return store.emission_state(sat, t_rx, pseudorange_m) };
-        if !(pseudorange_m.is_finite() && (PSEUDORANGE_MIN_M..=PSEUDORANGE_MAX_M).contains(&pseudorange_m)) {
-            return Err(OrbitError::ImplausiblePseudorange { sat, time: t_rx, pseudorange_m });
-        }
-        let t_sv = t_rx.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
-        let mut t = t_sv;
-        for _ in 0..EMISSION_PASSES {
-            let Some(dt_sv) = entry.clock_at(t) else { return store.emission_state(sat, t_rx, pseudorange_m) };
-            let next = t_sv.add_s(-dt_sv);
-            if next == t {
-                break;
-            }
-            t = next;
-        }
+        check_pseudorange(sat, t_rx, pseudorange_m)?;
+        let Ok(t) = emission_time_with(t_rx, pseudorange_m, |t| entry.clock_at(t).ok_or(())) else {
+            return store.emission_state(sat, t_rx, pseudorange_m);
+        };
         match entry.state_at(t) {
             Some(state) => Ok(Emission { state, time: t, ephemeris: &entry.ephemeris }),
             None => store.emission_state(sat, t_rx, pseudorange_m),

@@ -114,15 +114,7 @@ pub(crate) fn convert_epoch(
             last.signals.push((code, value));
         }
     }
-    sats.sort_by_key(|s| s.sat);
-    sats.dedup_by(|later, earlier| {
-        if later.sat == earlier.sat {
-            earlier.signals.append(&mut later.signals);
-            true
-        } else {
-            false
-        }
-    });
+    crate::records::sort_and_merge(&mut sats);
     Some(ObsEpoch {
         time,
         flag: EpochFlag::from_digit(flag_digit(flag)),

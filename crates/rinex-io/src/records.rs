@@ -284,7 +284,7 @@ impl Block {
 }
 
 /// Sorts the satellites of an epoch and merges a satellite listed twice (its later signals appended).
-fn sort_and_merge(sats: &mut Vec<SatObs>) {
+pub(crate) fn sort_and_merge(sats: &mut Vec<SatObs>) {
     if sats.windows(2).all(|w| w[0].sat < w[1].sat) {
         return;
     }

@@ -5,9 +5,9 @@
 //! Data: the committed simulation `testdata/sim/s1` (always), the shared UPC pair (skipped with a message when
 //! absent), and the UPC pair with a known multipath injected into the rover's observations in memory.
 
-mod compare_common;
+mod common;
 
-use compare_common::*;
+use common::*;
 use rtkwave::compare_cmd::{self, CompareArgs};
 use rtkwave::progress::Progress;
 use rtkwave::solve_cmd::{load_inputs, MultipathArg, SolveInputs};

@@ -15,9 +15,9 @@
 //! (`--wav-code-weighting on`, fixes confirmed over 3 epochs) does, 33.11 → 22.7 cm (ratio 0.69), first fix 458 → 353 s.
 //! `wav_option_sweep` prints which options help and which do not.
 
-mod compare_common;
+mod common;
 
-use compare_common::*;
+use common::*;
 use rtkwave::compare_cmd::{self, CompareArgs};
 use rtkwave::progress::Progress;
 use rtkwave::report::Comparison;

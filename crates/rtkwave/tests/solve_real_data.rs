@@ -8,19 +8,9 @@ use clap::Parser;
 use rtkwave::cli::{Cli, Command};
 use rtkwave::solve_cmd::{self, SolveArgs};
 use rtkwave::solve_summary::SolveSummary;
-use std::path::PathBuf;
+mod common;
 
-fn data_dir() -> Option<PathBuf> {
-    let dir = std::env::var("RTKWAVE_DATA")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data"));
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!("shared data not found at {} (set RTKWAVE_DATA); skipping", dir.display());
-        None
-    }
-}
+use common::data_dir;
 
 const UPC1: &str = "4789013.0077,176610.1555,4195034.8091";
 const UPC2: &str = "4789031.3284,176583.3954,4195015.1071";

@@ -94,17 +94,14 @@ pub struct ShrinkSummary {
 /// Hard threshold in place: `|d| < λ → 0` (ties kept, as PyWavelets).
 pub fn hard_threshold(d: &mut [f64], lambda: f64) {
     for v in d.iter_mut() {
-        if v.abs() < lambda {
-            *v = 0.0;
-        }
+        *v = shrink_value(*v, lambda, ThresholdKind::Hard);
     }
 }
 
 /// Soft threshold in place: `d → sign(d) max(|d| − λ, 0)`.
 pub fn soft_threshold(d: &mut [f64], lambda: f64) {
     for v in d.iter_mut() {
-        let m = v.abs() - lambda;
-        *v = if m > 0.0 { m.copysign(*v) } else { 0.0 };
+        *v = shrink_value(*v, lambda, ThresholdKind::Soft);
     }
 }
 
@@ -184,8 +181,8 @@ pub fn highpass_gains(dec_lo: &[f64], dec_hi: &[f64], levels: usize) -> Vec<f64>
     gains
 }
 
-/// One value of [`threshold`]: hard `|v| < λ → 0`, soft `sign(v) max(|v| − λ, 0)`, the same expressions as the
-/// slice forms (so thresholding a coefficient on the fly gives the same bits as thresholding the band).
+/// One value of [`threshold`]: hard `|v| < λ → 0`, soft `sign(v) max(|v| − λ, 0)`; the slice forms apply it to
+/// every value, so thresholding a coefficient on the fly gives the same bits as thresholding the band.
 #[inline]
 pub fn shrink_value(v: f64, lambda: f64, kind: ThresholdKind) -> f64 {
     match kind {

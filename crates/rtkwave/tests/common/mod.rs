@@ -1,4 +1,4 @@
-//! Shared helpers of the `compare_*` tests: data location, command lines, the diagnostics parser and an
+//! Shared helpers of the rtkwave integration tests: data location, command lines, the diagnostics parser and an
 //! independent recomputation of the report's figures (written from the definitions, not from `report.rs`).
 
 #![allow(dead_code)]
