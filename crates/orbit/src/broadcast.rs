@@ -116,6 +116,11 @@ struct KeplerState {
 
 fn kepler(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
     validate(eph)?;
+    kepler_validated(eph, t)
+}
+
+/// [`kepler`] for a record that already passed [`validate`].
+fn kepler_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
     let a_m = eph.sqrt_a * eph.sqrt_a;
     let n0 = (GM_GPS_M3_S2 / (a_m * a_m * a_m)).sqrt();
     let n_rad_s = n0 + eph.delta_n_rad_s;
@@ -151,7 +156,15 @@ fn clock_from(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState) -> (f64, f64) {
 /// The velocity is the exact time derivative of these expressions (Ė_k = n / (1 − e cos E_k),
 /// ν̇_k = Ė_k √(1−e²) / (1 − e cos E_k), and the chain rule through every harmonic correction).
 pub fn sat_state(eph: &GpsEphemeris, t: GpsTime) -> Result<SatState, OrbitError> {
-    let k = kepler(eph, t)?;
+    validate(eph)?;
+    sat_state_validated(eph, t)
+}
+
+/// [`sat_state`] for a record that already passed [`validate`] (every record of an [`crate::EphemerisStore`]
+/// did, when the store was built, and the store's records cannot change): the same arithmetic without the
+/// checks.
+pub(crate) fn sat_state_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<SatState, OrbitError> {
+    let k = kepler_validated(eph, t)?;
     let e = eph.e;
     let (sin_e, cos_e) = k.ek_rad.sin_cos();
     let one_minus_ecos = 1.0 - e * cos_e;

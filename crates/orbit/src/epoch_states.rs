@@ -89,12 +89,18 @@ impl CachedSat {
 pub struct EpochStates {
     t_select: GpsTime,
     entries: Vec<CachedSat>,
+    /// GPS PRN → position in `entries` ([`NOT_CACHED`] when absent): an O(1) [`EpochStates::get`], which the
+    /// double differences call four times per satellite (a binary search cost ≈ 80 instructions each).
+    index: [u16; 256],
 }
+
+/// No entry for this PRN.
+const NOT_CACHED: u16 = u16::MAX;
 
 impl EpochStates {
     /// An empty table with room for `capacity` satellites.
     pub fn with_capacity(capacity: usize) -> Self {
-        EpochStates { t_select: GpsTime::EPOCH, entries: Vec::with_capacity(capacity) }
+        EpochStates { t_select: GpsTime::EPOCH, entries: Vec::with_capacity(capacity), index: [NOT_CACHED; 256] }
     }
 
     /// Evaluates, for every GPS satellite of `epoch` with a plausible code and a usable record (selected at
@@ -102,6 +108,9 @@ impl EpochStates {
     /// out (consumers then fall back to the store and report its error).
     pub fn fill(&mut self, store: &EphemerisStore, epoch: &ObsEpoch) {
         self.t_select = epoch.time;
+        for e in &self.entries {
+            self.index[e.state.sat.prn as usize] = NOT_CACHED;
+        }
         self.entries.clear();
         for obs in &epoch.sats {
             if obs.sat.constellation != Constellation::Gps {
@@ -118,8 +127,13 @@ impl EpochStates {
             };
             let Ok(eph) = store.select(obs.sat, epoch.time) else { continue };
             let t_ref = epoch.time.add_s(-p_m / SPEED_OF_LIGHT_M_S);
-            let Ok(state) = broadcast::sat_state(eph, t_ref) else { continue };
+            // The store's records were validated when it was built.
+            let Ok(state) = broadcast::sat_state_validated(eph, t_ref) else { continue };
             let accel_m_s2 = ecef_acceleration_m_s2(&state.pos_m, &state.vel_m_s);
+            let slot = &mut self.index[obs.sat.prn as usize];
+            if *slot == NOT_CACHED && self.entries.len() < NOT_CACHED as usize {
+                *slot = self.entries.len() as u16;
+            }
             self.entries.push(CachedSat { t_ref, state, accel_m_s2, ephemeris: *eph });
         }
     }
@@ -134,9 +148,17 @@ impl EpochStates {
         &self.entries
     }
 
-    /// The entry of `sat` (binary search: the epoch's satellites are sorted).
+    /// The entry of `sat` (a direct index by PRN: the table holds GPS satellites only).
+    #[inline]
     pub fn get(&self, sat: SatId) -> Option<&CachedSat> {
-        self.entries.binary_search_by(|e| e.state.sat.cmp(&sat)).ok().map(|i| &self.entries[i])
+        if sat.constellation != Constellation::Gps {
+            return None;
+        }
+        let i = self.index[sat.prn as usize];
+        if i == NOT_CACHED {
+            return None;
+        }
+        self.entries.get(i as usize)
     }
 
     /// The state of `sat` at `t` for a record selected at `t_select`: the expansion when the table holds the

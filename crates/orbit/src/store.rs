@@ -38,6 +38,20 @@ struct Slot {
     sat: SatId,
     start: usize,
     end: usize,
+    /// Largest acceptance limit (half fit interval + margin) over the satellite's records, s; NaN when the
+    /// policy's margin is NaN (then no record can be excluded by time and [`EphemerisStore::select`] scans all).
+    max_limit_s: f64,
+}
+
+/// Rows of the direct satellite index: one per constellation (`Constellation as usize`).
+const INDEX_CONSTELLATIONS: usize = 7;
+/// Columns of the direct satellite index: every `u8` PRN.
+const INDEX_PRNS: usize = 256;
+/// No slot for this satellite.
+const NO_SLOT: u32 = u32::MAX;
+
+fn index_of(sat: SatId) -> usize {
+    (sat.constellation as usize) * INDEX_PRNS + sat.prn as usize
 }
 
 /// Broadcast ephemerides indexed per satellite.
@@ -45,6 +59,8 @@ struct Slot {
 pub struct EphemerisStore {
     records: Vec<GpsEphemeris>,
     slots: Vec<Slot>,
+    /// `index_of(sat)` → position in `slots` ([`NO_SLOT`] when none): O(1) instead of a binary search.
+    slot_index: Vec<u32>,
     policy: SelectionPolicy,
     dropped_invalid: usize,
     dropped_duplicate: usize,
@@ -84,10 +100,18 @@ impl EphemerisStore {
         for (i, r) in records.iter().enumerate() {
             match slots.last_mut() {
                 Some(s) if s.sat == r.sat => s.end = i + 1,
-                _ => slots.push(Slot { sat: r.sat, start: i, end: i + 1 }),
+                _ => slots.push(Slot { sat: r.sat, start: i, end: i + 1, max_limit_s: f64::NEG_INFINITY }),
             }
         }
-        EphemerisStore { records, slots, policy, dropped_invalid, dropped_duplicate }
+        let mut slot_index = vec![NO_SLOT; INDEX_CONSTELLATIONS * INDEX_PRNS];
+        for (k, slot) in slots.iter_mut().enumerate() {
+            slot_index[index_of(slot.sat)] = k as u32;
+            for r in &records[slot.start..slot.end] {
+                let limit = half_fit_interval_s(r) + policy.fit_margin_s;
+                slot.max_limit_s = if limit.is_nan() { f64::NAN } else { slot.max_limit_s.max(limit) };
+            }
+        }
+        EphemerisStore { records, slots, slot_index, policy, dropped_invalid, dropped_duplicate }
     }
 
     /// The selection policy in force.
@@ -122,18 +146,60 @@ impl EphemerisStore {
 
     /// All records of one satellite, sorted by t_oe (empty if none).
     pub fn records(&self, sat: SatId) -> &[GpsEphemeris] {
-        match self.slots.binary_search_by(|s| s.sat.cmp(&sat)) {
-            Ok(i) => &self.records[self.slots[i].start..self.slots[i].end],
-            Err(_) => &[],
+        match self.slot(sat) {
+            Some(s) => &self.records[s.start..s.end],
+            None => &[],
         }
     }
 
+    fn slot(&self, sat: SatId) -> Option<&Slot> {
+        let k = *self.slot_index.get(index_of(sat))?;
+        (k != NO_SLOT).then(|| &self.slots[k as usize])
+    }
+
     /// The record to use for `sat` at GPS time `t` (module docs give the rule).
+    ///
+    /// Only records with |t − t_oe| ≤ the satellite's largest acceptance limit can qualify, and the records are
+    /// sorted by t_oe: a binary search finds that window (typically 2–3 of a day's 12–13 records) and the rule
+    /// is applied to it in the same order as to the whole slice, so the choice (ties included) is the full
+    /// scan's. When no record qualifies the full scan runs, for the error's details.
     pub fn select(&self, sat: SatId, t: GpsTime) -> Result<&GpsEphemeris, OrbitError> {
-        let recs = self.records(sat);
-        if recs.is_empty() {
-            return Err(OrbitError::NoEphemeris { sat, time: t });
+        let Some(slot) = self.slot(sat) else { return Err(OrbitError::NoEphemeris { sat, time: t }) };
+        let recs = &self.records[slot.start..slot.end];
+        let max = slot.max_limit_s;
+        if !max.is_nan() {
+            let lo = recs.partition_point(|e| broadcast::seconds_between(t, e.toe) > max);
+            let mut best: Option<(&GpsEphemeris, (bool, f64))> = None;
+            for eph in &recs[lo..] {
+                let dt = broadcast::seconds_between(t, eph.toe);
+                if dt < -max {
+                    break;
+                }
+                if eph.health != 0 && !self.policy.allow_unhealthy {
+                    continue;
+                }
+                if dt.abs() > half_fit_interval_s(eph) + self.policy.fit_margin_s {
+                    continue;
+                }
+                let key = (!iod_consistent(eph), dt.abs());
+                if !matches!(best, Some((_, k)) if k <= key) {
+                    best = Some((eph, key));
+                }
+            }
+            if let Some((eph, _)) = best {
+                return Ok(eph);
+            }
         }
+        self.select_scan(sat, t, recs)
+    }
+
+    /// [`Self::select`] by a scan of all of the satellite's records (`recs`, non-empty), with the error details.
+    fn select_scan<'a>(
+        &self,
+        sat: SatId,
+        t: GpsTime,
+        recs: &'a [GpsEphemeris],
+    ) -> Result<&'a GpsEphemeris, OrbitError> {
         // Key: (inconsistent IOD, |t − toe|); smaller is better; strict comparison keeps the earlier toe on ties.
         let mut best: Option<(&GpsEphemeris, (bool, f64))> = None;
         let mut nearest_healthy: Option<(f64, f64)> = None;
@@ -179,6 +245,43 @@ mod tests {
 
     fn at(tow: f64) -> GpsTime {
         GpsTime::from_week_tow(1575, tow)
+    }
+
+    /// The windowed selection against the full scan, over a day in 37 s steps, with records of mixed fit
+    /// intervals, health, IOD consistency, duplicated t_oe and gaps: the same record (the same reference) or
+    /// the same error every time.
+    #[test]
+    fn windowed_selection_is_the_full_scan() {
+        let base = g06_0400();
+        let mut recs = Vec::new();
+        for (k, hours) in [0.0, 2.0, 4.0, 6.0, 7.5, 10.0, 12.0, 16.0, 16.0, 20.0, 30.0].iter().enumerate() {
+            let mut e = base;
+            e.toe = at(0.0).add_s(hours * 3600.0);
+            e.toc = e.toe;
+            e.fit_interval_h = [0.0, 4.0, 6.0, 1.0, 8.0, 4.0, 2.0, 4.0, 4.0, 12.0, 4.0][k];
+            e.health = u32::from(k == 5);
+            e.iode = 10 + k as u32;
+            e.iodc = if k == 7 { 999 } else { e.iode };
+            recs.push(e);
+        }
+        for policy in [
+            SelectionPolicy::default(),
+            SelectionPolicy { fit_margin_s: 0.0, allow_unhealthy: true },
+            SelectionPolicy { fit_margin_s: f64::INFINITY, allow_unhealthy: false },
+            SelectionPolicy { fit_margin_s: f64::NAN, allow_unhealthy: false },
+        ] {
+            let store = EphemerisStore::with_policy(recs.clone(), policy);
+            let recs = store.records(base.sat);
+            assert_eq!(recs.len(), 11);
+            for i in 0..(40 * 3600 / 37) {
+                let t = at(0.0).add_s(-3.0 * 3600.0 + 37.0 * i as f64);
+                match (store.select(base.sat, t), store.select_scan(base.sat, t, recs)) {
+                    (Ok(a), Ok(b)) => assert!(std::ptr::eq(a, b), "{t}: toe {} vs {}", a.toe, b.toe),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    (a, b) => panic!("{t}: {a:?} vs {b:?}"),
+                }
+            }
+        }
     }
 
     #[test]
