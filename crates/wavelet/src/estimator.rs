@@ -58,6 +58,7 @@
 //! the interior reads from the streams and the per-level set-up), the MAD medians ≈ 25 % (edge sorts, merge
 //! walks, the sorted-phase updates), the stream updates ≈ 11 %, the newest-sample form ≈ 5 %.
 
+use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
@@ -65,8 +66,8 @@ use crate::point_synthesis::PointSynthesis;
 use crate::running_mad::RunningMad;
 use crate::sliding_dwt::SlidingDwt;
 use crate::threshold::{
-    apply_lambdas, highpass_gains, level_lambdas, shrink, zeroed_count, NoiseSigma, ShrinkSummary, ThresholdRule,
-    ThresholdScope,
+    apply_lambdas, highpass_gains, level_lambdas, level_lambdas_by, shrink, zeroed_count, NoiseSigma, ShrinkSummary,
+    ThresholdRule, ThresholdScope,
 };
 use crate::wavelet::Wavelet;
 
@@ -140,23 +141,35 @@ pub struct SlidingEstimator {
     /// Next write position in `0..τ`; when the window is full, also the position of its oldest sample.
     head: usize,
     filled: usize,
-    /// Forward transform reusing the window-independent coefficients (see [`SlidingDwt`]).
-    sliding: SlidingDwt,
+    /// Forward transform and MAD medians of the fast path.
+    fast: Fast,
     /// The estimate as a linear form of the thresholded coefficients (see [`PointSynthesis`]).
     point: PointSynthesis,
     /// Full reconstruction of the last window, computed on demand by [`SlidingEstimator::last_reconstruction`].
     recon: Vec<f64>,
     recon_valid: bool,
-    /// MAD medians of the detail bands, kept incrementally across windows (see [`RunningMad`]).
-    mad: RunningMad,
     /// Threshold of each detail level for the last window (`None`: kept), and whether the plan's coefficients
     /// have been thresholded with them (the fast path thresholds only the coefficients it reads).
     lambdas: Vec<Option<f64>>,
     shrunk: bool,
+    /// Whether `plan` holds the coefficients of the last window (the circular fast path keeps its own).
+    plan_current: bool,
     scratch: Vec<f64>,
     gains: Vec<f64>,
     plan: Dwt,
     last: Option<ShrinkSummary>,
+}
+
+/// The forward transform and medians of [`SlidingEstimator::push`].
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)]
+enum Fast {
+    /// Periodisation with an even window: coefficients kept per phase ([`CircularDwt`]), medians kept
+    /// incrementally ([`RunningMad`]).
+    Circular { circ: CircularDwt, mad: RunningMad },
+    /// Every other configuration: undecimated streams plus window edges ([`SlidingDwt`]), medians kept
+    /// incrementally ([`RunningMad`]).
+    Streams { sliding: SlidingDwt, mad: RunningMad },
 }
 
 impl SlidingEstimator {
@@ -175,15 +188,23 @@ impl SlidingEstimator {
             _ => &[(newest, 1.0)],
         };
         let point = PointSynthesis::new(&plan, form);
-        let sliding = SlidingDwt::new(&plan);
         let mad_levels = match (config.rule.sigma, config.rule.scope) {
             (NoiseSigma::Known(_), _) => 0,
             (NoiseSigma::Mad, ThresholdScope::LevelDependent) => plan.levels(),
             (NoiseSigma::Mad, _) => 1,
         };
-        let interiors: Vec<_> = (1..=mad_levels).map(|l| sliding.detail_interior(l)).collect();
         let lens: Vec<usize> = (1..=mad_levels).map(|l| plan.detail(l).map_or(0, <[f64]>::len)).collect();
-        let mad = RunningMad::new(&interiors, &lens);
+        let fast = match CircularDwt::new(&plan) {
+            Some(circ) => {
+                let interiors: Vec<_> = (1..=mad_levels).map(|l| circ.detail_interior(l)).collect();
+                Fast::Circular { circ, mad: RunningMad::new(&interiors, &lens) }
+            }
+            None => {
+                let sliding = SlidingDwt::new(&plan);
+                let interiors: Vec<_> = (1..=mad_levels).map(|l| sliding.detail_interior(l)).collect();
+                Fast::Streams { sliding, mad: RunningMad::new(&interiors, &lens) }
+            }
+        };
         Ok(SlidingEstimator {
             window: config.window,
             estimator_mode: config.estimator_mode,
@@ -192,13 +213,13 @@ impl SlidingEstimator {
             ring: vec![0.0; 2 * config.window],
             head: 0,
             filled: 0,
-            sliding,
+            fast,
             point,
             recon: vec![0.0; config.window],
             recon_valid: false,
-            mad,
             lambdas: vec![None; plan.levels()],
             shrunk: true,
+            plan_current: true,
             scratch: vec![0.0; longest],
             gains,
             plan,
@@ -222,7 +243,13 @@ impl SlidingEstimator {
         self.filled = 0;
         self.last = None;
         self.recon_valid = false;
-        self.mad.reset();
+        match &mut self.fast {
+            Fast::Circular { circ, mad } => {
+                circ.reset();
+                mad.reset();
+            }
+            Fast::Streams { mad, .. } => mad.reset(),
+        }
     }
 
     /// Add the sample of epoch k and return the estimate for epoch k, once enough samples are held
@@ -274,6 +301,12 @@ impl SlidingEstimator {
     /// here, on demand, from the thresholded coefficients of that window.
     pub fn last_reconstruction(&mut self) -> &[f64] {
         if !self.recon_valid && self.last.is_some() {
+            if !self.plan_current {
+                if let Fast::Circular { circ, .. } = &self.fast {
+                    circ.write_to(&mut self.plan);
+                }
+                self.plan_current = true;
+            }
             if !self.shrunk {
                 apply_lambdas(&mut self.plan, &self.lambdas, self.rule.kind);
                 self.shrunk = true;
@@ -288,7 +321,10 @@ impl SlidingEstimator {
     fn store(&mut self, sample: f64) {
         self.ring[self.head] = sample;
         self.ring[self.head + self.window] = sample;
-        self.sliding.push(sample);
+        match &mut self.fast {
+            Fast::Circular { circ, .. } => circ.push(sample),
+            Fast::Streams { sliding, .. } => sliding.push(sample),
+        }
         self.head += 1;
         if self.head == self.window {
             self.head = 0;
@@ -300,33 +336,61 @@ impl SlidingEstimator {
     /// the estimate as a sparse form of the coefficients thresholded on the fly; the plan keeps the
     /// unthresholded coefficients until [`SlidingEstimator::last_reconstruction`] needs them all.
     fn estimate_point(&mut self) -> Option<f64> {
-        // When full, `head` points at the oldest sample. The lengths match by construction, so this cannot fail.
-        let window = &self.ring[self.head..self.head + self.window];
-        self.sliding.forward(window, &mut self.plan).ok()?;
-        let start = self.sliding.window_start();
-        let mad = &mut self.mad;
-        let (sigma_finest, lambda_finest) = level_lambdas(
-            &self.plan,
+        let (n, levels, kind) = (self.window, self.plan.levels(), self.rule.kind);
+        let (circ, mad) = match &mut self.fast {
+            Fast::Circular { circ, mad } => (circ, mad),
+            Fast::Streams { sliding, mad } => {
+                // When full, `head` points at the oldest sample. The lengths match by construction, so this
+                // cannot fail.
+                let window = &self.ring[self.head..self.head + self.window];
+                sliding.forward(window, &mut self.plan).ok()?;
+                let start = sliding.window_start();
+                let (sigma_finest, lambda_finest) = level_lambdas(
+                    &self.plan,
+                    &self.rule,
+                    &self.gains,
+                    |level, d| mad.median_abs(level, d, start),
+                    &mut self.lambdas,
+                );
+                let finest = self.plan.detail(1).unwrap_or(&[]);
+                let zeroed_finest = match self.lambdas.first().copied().flatten() {
+                    Some(lambda) => zeroed_count(finest, lambda, kind),
+                    None => finest.iter().filter(|v| **v == 0.0).count(),
+                };
+                let count_finest = finest.len();
+                self.last = Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest });
+                self.shrunk = false;
+                self.recon_valid = false;
+                return Some(self.point.evaluate_shrunk(&self.plan, &self.lambdas, kind));
+            }
+        };
+        circ.forward();
+        let start = circ.window_start();
+        let (sigma_finest, lambda_finest) = level_lambdas_by(
+            n,
+            levels,
             &self.rule,
             &self.gains,
-            |level, d| mad.median_abs(level, d, start),
+            |level| mad.median_abs(level, circ.detail(level), start),
             &mut self.lambdas,
         );
-        let finest = self.plan.detail(1).unwrap_or(&[]);
+        let finest = circ.detail(1);
         let zeroed_finest = match self.lambdas.first().copied().flatten() {
-            Some(lambda) => zeroed_count(finest, lambda, self.rule.kind),
+            Some(lambda) => zeroed_count(finest, lambda, kind),
             None => finest.iter().filter(|v| **v == 0.0).count(),
         };
         self.last = Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest: finest.len() });
         self.shrunk = false;
+        self.plan_current = false;
         self.recon_valid = false;
-        Some(self.point.evaluate_shrunk(&self.plan, &self.lambdas, self.rule.kind))
+        Some(self.point.evaluate_shrunk_with(circ.approx(), |l| circ.detail(l), &self.lambdas, kind))
     }
 
     /// The reference: [`Dwt::forward`] of the whole window, [`shrink`], the whole inverse.
     fn estimate_full(&mut self) -> Option<f64> {
         let window = &self.ring[self.head..self.head + self.window];
         self.plan.forward(window).ok()?;
+        self.plan_current = true;
         self.last = Some(shrink(&mut self.plan, &self.rule, &self.gains, &mut self.scratch));
         self.shrunk = true;
         self.recon_valid = false;

@@ -9,6 +9,8 @@
 //!   `periodic`, `smooth`, `periodization`.
 //! * [`dwt`]: one analysis / synthesis step (`pywt.dwt` / `pywt.idwt`), allocation-free `_into` forms.
 //! * [`multilevel`]: the Mallat pyramid — [`Dwt`] plan (no allocation per transform), [`wavedec`], [`waverec`].
+//! * `circular_dwt` (private): the periodised DWT of a sliding window kept per phase, recomputing only the
+//!   coefficients new samples reach (the estimator's fast path under periodisation).
 //! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
 //! * `running_mad` (private): the MAD medians of a sliding window's detail bands, kept incrementally.
 //! * [`sliding_dwt`]: the multi-level DWT of a sliding window, reading the edge-independent coefficients
@@ -32,6 +34,7 @@
 //! # Ok::<(), rtkwave_wavelet::WaveletError>(())
 //! ```
 
+mod circular_dwt;
 pub mod denoise;
 pub mod dwt;
 pub mod error;

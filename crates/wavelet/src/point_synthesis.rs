@@ -91,9 +91,21 @@ impl PointSynthesis {
     /// `lambdas[L − 1]` ([`shrink_value`]; `None` or a missing entry: kept). The same as thresholding the plan
     /// with [`crate::threshold()`] and then [`PointSynthesis::evaluate`], bit for bit, reading only the terms.
     pub fn evaluate_shrunk(&self, plan: &Dwt, lambdas: &[Option<f64>], kind: ThresholdKind) -> f64 {
-        let mut sum = dot(&self.approx, plan.approx());
+        self.evaluate_shrunk_with(plan.approx(), |level| plan.detail(level).unwrap_or(&[]), lambdas, kind)
+    }
+
+    /// [`PointSynthesis::evaluate_shrunk`] for coefficients held elsewhere: `approx` is `cA_n` and
+    /// `detail(L)` is `cD_L` (of the plan's lengths), bit for bit the same sums.
+    pub fn evaluate_shrunk_with<'a>(
+        &self,
+        approx: &[f64],
+        detail: impl Fn(usize) -> &'a [f64],
+        lambdas: &[Option<f64>],
+        kind: ThresholdKind,
+    ) -> f64 {
+        let mut sum = dot(&self.approx, approx);
         for (level, weights) in self.details.iter().enumerate() {
-            let c = plan.detail(level + 1).unwrap_or(&[]);
+            let c = detail(level + 1);
             sum += match lambdas.get(level).copied().flatten() {
                 Some(lambda) => weights
                     .iter()

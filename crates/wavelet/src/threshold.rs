@@ -224,10 +224,24 @@ pub(crate) fn level_lambdas(
     mut median: impl FnMut(usize, &[f64]) -> f64,
     lambdas: &mut [Option<f64>],
 ) -> (f64, f64) {
-    let n = plan.signal_len();
+    let median = |level: usize| median(level, plan.detail(level).unwrap_or(&[]));
+    level_lambdas_by(plan.signal_len(), plan.levels(), rule, gains, median, lambdas)
+}
+
+/// [`level_lambdas`] for a decomposition of `signal_len` samples into `levels` levels held elsewhere:
+/// `median(L)` must return `median(|d_L|)`.
+pub(crate) fn level_lambdas_by(
+    signal_len: usize,
+    levels: usize,
+    rule: &ThresholdRule,
+    gains: &[f64],
+    mut median: impl FnMut(usize) -> f64,
+    lambdas: &mut [Option<f64>],
+) -> (f64, f64) {
+    let n = signal_len;
     let mut sigma_at = |level: usize| -> f64 {
         match rule.sigma {
-            NoiseSigma::Mad => median(level, plan.detail(level).unwrap_or(&[])) / MAD_NORMAL_CONSTANT,
+            NoiseSigma::Mad => median(level) / MAD_NORMAL_CONSTANT,
             NoiseSigma::Known(s) => s * gains.get(level - 1).copied().unwrap_or(1.0),
         }
     };
@@ -238,12 +252,12 @@ pub(crate) fn level_lambdas(
     let lambda_finest = universal(sigma_finest);
     let last = match rule.scope {
         ThresholdScope::Finest => 1,
-        _ => plan.levels(),
+        _ => levels,
     };
     for (li, l) in lambdas.iter_mut().enumerate() {
         let level = li + 1;
         *l = match rule.scope {
-            _ if level > last || level > plan.levels() => None,
+            _ if level > last || level > levels => None,
             ThresholdScope::LevelDependent if level > 1 => Some(universal(sigma_at(level))),
             _ => Some(lambda_finest),
         };
