@@ -56,9 +56,21 @@ pub struct NoiseModel {
 impl NoiseModel {
     /// Variance at elevation `elevation_rad`, m²: a² + b²/sin²(e). Elevations below 1e-3 rad are clamped.
     pub fn variance_m2(&self, elevation_rad: f64) -> f64 {
-        let s = elevation_rad.max(1e-3).sin();
+        self.variance_from_sin_m2(noise_sin(elevation_rad))
+    }
+
+    /// [`Self::variance_m2`] from `s` = sin(max(e, 10⁻³)) ([`noise_sin`]), for callers that evaluate several
+    /// models at one elevation (phase and code of every frequency share it).
+    #[inline]
+    pub fn variance_from_sin_m2(&self, s: f64) -> f64 {
         self.a_m * self.a_m + self.b_m * self.b_m / (s * s)
     }
+}
+
+/// sin(max(e, 10⁻³)): the sine of [`NoiseModel::variance_m2`] (elevations below 1e-3 rad are clamped).
+#[inline]
+pub fn noise_sin(elevation_rad: f64) -> f64 {
+    elevation_rad.max(1e-3).sin()
 }
 
 /// Optional signal-strength weighting: adds `c² · 10^((cn0_ref − C/N0)/10)` m² when the receiver reports

@@ -20,10 +20,11 @@
 
 use rtkwave_core::{Ecef, EpochFlag, ObsCode, ObsEpoch, SatId, SatObs};
 
-use crate::config::{DdConfig, MaskAt};
+use crate::config::{DdConfig, MaskAt, SignalSpec};
 use crate::epoch::{DdEpoch, DdGroup, DdObs, ReferenceChange, SatStatus, SdObs};
 use crate::geometry::{estimate_clock_s, ReceiverFrame, SatGeometry};
 use crate::ids::{DdKind, FreqId, PairId};
+use crate::obs_scan::{common_phase_code, Common, RankTables, SatScan};
 use crate::reference::{choose_reference, Candidate};
 use crate::slip::{ChannelObs, SlipDetector, SlipFlags};
 use crate::source::SatelliteSource;
@@ -81,7 +82,23 @@ pub struct Differencer {
     rover_slips: SlipDetector,
     base_geo: Vec<SatGeometry>,
     rover_geo: Vec<SatGeometry>,
+    /// Index in the receiver's `ObsEpoch::sats` of each geometry entry.
+    base_obs: Vec<usize>,
+    rover_obs: Vec<usize>,
+    /// sin(max(e, 10⁻³)) of each geometry entry for the noise model, NaN until first needed.
+    base_sin_el: Vec<f64>,
+    rover_sin_el: Vec<f64>,
+    /// The base's frame of the previous epoch (a static base keeps its position).
+    base_frame: Option<ReceiverFrame>,
+    /// One-pass observable lookup (`None`: per-attribute lookups, for attribute lists beyond its capacity).
+    ranks: Option<RankTables>,
+    rover_scan: SatScan,
+    base_scan: SatScan,
     members: Vec<Member>,
+    /// Per satellite of the signal being formed: its index in `members`.
+    sat_members: Vec<usize>,
+    /// The code SDs of the signal being formed (they follow its phase SDs).
+    code_sds: Vec<SdObs>,
     candidates: Vec<Candidate>,
     prev_used: Vec<(SatId, usize)>,
     cur_used: Vec<(SatId, usize)>,
@@ -107,7 +124,17 @@ impl Differencer {
             rover_slips: SlipDetector::new(primary),
             base_geo: Vec::with_capacity(64),
             rover_geo: Vec::with_capacity(64),
+            base_obs: Vec::with_capacity(64),
+            rover_obs: Vec::with_capacity(64),
+            base_sin_el: Vec::with_capacity(64),
+            rover_sin_el: Vec::with_capacity(64),
+            base_frame: None,
+            ranks: RankTables::new(&config.signals),
+            rover_scan: SatScan::new(n),
+            base_scan: SatScan::new(n),
             members: Vec::with_capacity(64 * n),
+            sat_members: Vec::with_capacity(64),
+            code_sds: Vec::with_capacity(64),
             candidates: Vec::with_capacity(64),
             prev_used: Vec::with_capacity(64 * n),
             cur_used: Vec::with_capacity(64 * n),
@@ -163,10 +190,17 @@ impl Differencer {
         }
 
         // 2. Geometry and clocks per receiver.
-        let base_frame = ReceiverFrame::new(base.position_m);
+        let base_frame = match self.base_frame {
+            Some(f) if same_position(&f.pos_m, &base.position_m) => f,
+            _ => ReceiverFrame::new(base.position_m),
+        };
+        self.base_frame = Some(base_frame);
         let rover_frame = ReceiverFrame::new(rover.position_m);
-        fill_geometry(&self.config, &base_frame, base.epoch, rt, source, &mut self.base_geo);
-        fill_geometry(&self.config, &rover_frame, rover.epoch, rt, source, &mut self.rover_geo);
+        // The base's azimuth is not reported (SatStatus carries the rover's): not computed.
+        let base_out = (&mut self.base_geo, &mut self.base_obs, &mut self.base_sin_el);
+        fill_geometry(&self.config, &base_frame, false, base.epoch, rt, source, base_out);
+        let rover_out = (&mut self.rover_geo, &mut self.rover_obs, &mut self.rover_sin_el);
+        fill_geometry(&self.config, &rover_frame, true, rover.epoch, rt, source, rover_out);
         out.n_base_sats = self.base_geo.len();
         out.n_rover_sats = self.rover_geo.len();
         let base_clock =
@@ -192,35 +226,34 @@ impl Differencer {
                 j += 1;
                 continue;
             }
-            let (Some(ro), Some(bo)) = (rover.epoch.sat(rs), base.epoch.sat(bs)) else {
-                i += 1;
-                j += 1;
-                continue;
-            };
+            // The geometry lists were built from the epochs' own satellite entries.
+            let (ro, bo) = (&rover.epoch.sats[self.rover_obs[i]], &base.epoch.sats[self.base_obs[j]]);
+            if let Some(t) = &self.ranks {
+                self.rover_scan.fill(t, ro);
+                self.base_scan.fill(t, bo);
+            }
             for (k, spec) in self.config.signals.iter().enumerate() {
                 if spec.freq.constellation != rs.constellation {
                     continue;
                 }
                 let band = spec.freq.band;
-                let Some((phase_code, rp, bp)) = common_obs(ro, bo, b'L', band, &spec.phase_attributes) else {
-                    continue;
+                let found = match &self.ranks {
+                    Some(t) => common_phase_code(t, k, band, (&self.rover_scan, ro), (&self.base_scan, bo)),
+                    None => common_by_lookups(ro, bo, spec),
                 };
-                let Some((code_code, rc, bc)) = common_obs(ro, bo, b'C', band, &spec.code_attributes) else {
-                    continue;
-                };
+                let Some(c) = found else { continue };
+                let ((phase_code, rp, bp), (code_code, rc, bc)) = (c.phase, c.code);
                 let lam = self.wavelengths_m[k];
-                let doppler = |o: &SatObs| o.get(ObsCode([b'D', band, phase_code.0[2]])).map_or(f64::NAN, |v| v.value);
-                let cn0 = |o: &SatObs| o.get(ObsCode([b'S', band, phase_code.0[2]])).map_or(f64::NAN, |v| v.value);
-                let ch = |phase: &rtkwave_core::ObsValue, code: f64, o: &SatObs| ChannelObs {
+                let ch = |phase: &rtkwave_core::ObsValue, code: f64, doppler_hz: f64| ChannelObs {
                     attribute: phase_code.0[2],
                     phase_cycles: phase.value,
                     code_m: code,
-                    doppler_hz: doppler(o),
+                    doppler_hz,
                     lli: phase.lli.unwrap_or(0),
                     wavelength_m: lam,
                 };
-                let rover_slip = self.rover_slips.observe(rs, k, ch(rp, rc.value, ro));
-                let base_slip = self.base_slips.observe(bs, k, ch(bp, bc.value, bo));
+                let rover_slip = self.rover_slips.observe(rs, k, ch(rp, rc.value, c.doppler_hz.0));
+                let base_slip = self.base_slips.observe(bs, k, ch(bp, bc.value, c.doppler_hz.1));
                 self.members.push(Member {
                     sat: rs,
                     signal: k,
@@ -232,8 +265,8 @@ impl Differencer {
                     base_phase_cycles: bp.value,
                     rover_code_m: rc.value,
                     base_code_m: bc.value,
-                    rover_cn0: cn0(ro),
-                    base_cn0: cn0(bo),
+                    rover_cn0: c.cn0_dbhz.0,
+                    base_cn0: c.cn0_dbhz.1,
                     rover_slip,
                     base_slip,
                     rover_flags: SlipFlags::NONE,
@@ -323,55 +356,75 @@ impl Differencer {
         let sat0 = out.sats.len();
         let sd0 = out.sds.len();
         let mut ref_member = None;
-        // SatStatus and SDs (phase first, then code), in satellite order.
-        for kind in [DdKind::Phase, DdKind::Code] {
-            for m in self.members.iter().filter(|m| m.signal == k && m.in_mask) {
-                let rg = &self.rover_geo[m.rover_geo];
-                let bg = &self.base_geo[m.base_geo];
-                let computed = rg.model_m() - bg.model_m();
-                let (noise, snr_c, observed) = match kind {
-                    DdKind::Phase => {
-                        (&w.phase, w.snr.map(|s| s.phase_c_m), lam * (m.rover_phase_cycles - m.base_phase_cycles))
-                    }
-                    DdKind::Code => (&w.code, w.snr.map(|s| s.code_c_m), m.rover_code_m - m.base_code_m),
-                };
-                let var = |el: f64, cn0: f64| {
-                    let mut v = noise.variance_m2(el);
-                    if let (Some(s), Some(c)) = (w.snr, snr_c) {
-                        if cn0.is_finite() {
-                            v += c * c * 10f64.powf((s.cn0_ref_dbhz - cn0) / 10.0);
-                        }
-                    }
-                    v
-                };
-                let variance_m2 = var(rg.elevation_rad, m.rover_cn0) + var(bg.elevation_rad, m.base_cn0);
-                out.sds.push(SdObs { sat: m.sat, freq, kind, omc_m: observed - computed, variance_m2 });
-                if kind == DdKind::Phase {
-                    if m.sat == reference {
-                        ref_member = Some(*m);
-                    }
-                    out.sats.push(SatStatus {
-                        sat: m.sat,
-                        freq,
-                        elevation_rover_rad: rg.elevation_rad,
-                        elevation_base_rad: bg.elevation_rad,
-                        azimuth_rover_rad: rg.azimuth_rad,
-                        rover_flags: m.rover_flags,
-                        base_flags: m.base_flags,
-                        is_reference: m.sat == reference,
-                        joined: !self.prev_used.contains(&(m.sat, k)),
-                        phase_code: m.phase_code,
-                        code_code: m.code_code,
-                    });
-                    self.cur_used.push((m.sat, k));
-                }
+        self.sat_members.clear();
+        self.code_sds.clear();
+        // SatStatus and SDs in satellite order, phase and code from one pass over the members (the code SDs wait
+        // in `code_sds`: all phase SDs of the signal come first). sin(e) per receiver and satellite is computed
+        // once for every signal and kind (`sin_el`).
+        for (mi, m) in self.members.iter().enumerate() {
+            if m.signal != k || !m.in_mask {
+                continue;
             }
+            let rg = &self.rover_geo[m.rover_geo];
+            let bg = &self.base_geo[m.base_geo];
+            let s_rover = sin_el(&mut self.rover_sin_el[m.rover_geo], rg.elevation_rad);
+            let s_base = sin_el(&mut self.base_sin_el[m.base_geo], bg.elevation_rad);
+            let computed = rg.model_m() - bg.model_m();
+            let var = |noise: &crate::NoiseModel, snr_c: Option<f64>, s: f64, cn0: f64| {
+                let mut v = noise.variance_from_sin_m2(s);
+                if let (Some(sw), Some(c)) = (w.snr, snr_c) {
+                    if cn0.is_finite() {
+                        v += c * c * 10f64.powf((sw.cn0_ref_dbhz - cn0) / 10.0);
+                    }
+                }
+                v
+            };
+            let (phase_c, code_c) = (w.snr.map(|s| s.phase_c_m), w.snr.map(|s| s.code_c_m));
+            let phase_var = var(&w.phase, phase_c, s_rover, m.rover_cn0) + var(&w.phase, phase_c, s_base, m.base_cn0);
+            let code_var = var(&w.code, code_c, s_rover, m.rover_cn0) + var(&w.code, code_c, s_base, m.base_cn0);
+            let phase_observed = lam * (m.rover_phase_cycles - m.base_phase_cycles);
+            let code_observed = m.rover_code_m - m.base_code_m;
+            out.sds.push(SdObs {
+                sat: m.sat,
+                freq,
+                kind: DdKind::Phase,
+                omc_m: phase_observed - computed,
+                variance_m2: phase_var,
+            });
+            self.code_sds.push(SdObs {
+                sat: m.sat,
+                freq,
+                kind: DdKind::Code,
+                omc_m: code_observed - computed,
+                variance_m2: code_var,
+            });
+            if m.sat == reference {
+                ref_member = Some(*m);
+            }
+            out.sats.push(SatStatus {
+                sat: m.sat,
+                freq,
+                elevation_rover_rad: rg.elevation_rad,
+                elevation_base_rad: bg.elevation_rad,
+                azimuth_rover_rad: rg.azimuth_rad,
+                rover_flags: m.rover_flags,
+                base_flags: m.base_flags,
+                is_reference: m.sat == reference,
+                joined: !self.prev_used.contains(&(m.sat, k)),
+                phase_code: m.phase_code,
+                code_code: m.code_code,
+            });
+            self.cur_used.push((m.sat, k));
+            self.sat_members.push(mi);
         }
+        out.sds.extend_from_slice(&self.code_sds);
         let Some(rm) = ref_member else { return };
         let n_sats = out.sats.len() - sat0;
         let ref_idx = out.sats[sat0..].iter().position(|s| s.is_reference).map_or(sat0, |p| sat0 + p);
-        let e_ref = self.rover_geo[rm.rover_geo].los;
-        let el_ref = self.rover_geo[rm.rover_geo].elevation_rad;
+        let rr = &self.rover_geo[rm.rover_geo];
+        let br = &self.base_geo[rm.base_geo];
+        let e_ref = rr.los;
+        let el_ref = rr.elevation_rad;
         let ref_flags = rm.rover_flags | rm.base_flags;
         for (b, kind) in [DdKind::Phase, DdKind::Code].into_iter().enumerate() {
             let block = sd0 + b * n_sats;
@@ -383,11 +436,9 @@ impl Differencer {
                     continue;
                 }
                 let sd = out.sds[block + q];
-                let m = self.members.iter().find(|m| m.signal == k && m.sat == st.sat).copied().unwrap_or(rm);
+                let m = &self.members[self.sat_members[q]];
                 let rg = &self.rover_geo[m.rover_geo];
                 let bg = &self.base_geo[m.base_geo];
-                let rr = &self.rover_geo[rm.rover_geo];
-                let br = &self.base_geo[rm.base_geo];
                 let computed_m = (rg.model_m() - bg.model_m()) - (rr.model_m() - br.model_m());
                 let d = e_ref - rg.los;
                 out.obs.push(DdObs {
@@ -467,18 +518,51 @@ fn common_obs<'o>(
     })
 }
 
+/// The common observables of `spec` by per-attribute lookups ([`common_obs`], [`SatObs::get`]): the definition
+/// that [`crate::obs_scan`] reproduces in one pass, used when its tables cannot hold the configuration.
+pub(crate) fn common_by_lookups<'o>(rover: &'o SatObs, base: &'o SatObs, spec: &SignalSpec) -> Option<Common<'o>> {
+    let band = spec.freq.band;
+    let phase = common_obs(rover, base, b'L', band, &spec.phase_attributes)?;
+    let code = common_obs(rover, base, b'C', band, &spec.code_attributes)?;
+    let at_phase = |o: &SatObs, kind: u8| o.get(ObsCode([kind, band, phase.0 .0[2]])).map_or(f64::NAN, |v| v.value);
+    Some(Common {
+        phase,
+        code,
+        doppler_hz: (at_phase(rover, b'D'), at_phase(base, b'D')),
+        cn0_dbhz: (at_phase(rover, b'S'), at_phase(base, b'S')),
+    })
+}
+
+/// Bit-equal positions (a static base: its frame is reused).
+fn same_position(a: &Ecef, b: &Ecef) -> bool {
+    a.iter().zip(b.iter()).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// sin(max(e, 10⁻³)) as [`crate::NoiseModel::variance_m2`] computes it, cached in `slot` (NaN: not yet).
+#[inline]
+fn sin_el(slot: &mut f64, elevation_rad: f64) -> f64 {
+    if slot.is_nan() {
+        *slot = crate::config::noise_sin(elevation_rad);
+    }
+    *slot
+}
+
 /// Geometry of every satellite of `epoch` with a configured constellation, a code and a source state
-/// (ephemeris record chosen at `t_select`, common to both receivers).
+/// (ephemeris record chosen at `t_select`, common to both receivers); with each, its index in `epoch.sats` and
+/// an empty (NaN) sin(e) slot.
 fn fill_geometry<S: SatelliteSource + ?Sized>(
     config: &DdConfig,
     frame: &ReceiverFrame,
+    with_azimuth: bool,
     epoch: &ObsEpoch,
     t_select: rtkwave_core::GpsTime,
     source: &S,
-    out: &mut Vec<SatGeometry>,
+    (out, obs_index, sin_el): (&mut Vec<SatGeometry>, &mut Vec<usize>, &mut Vec<f64>),
 ) {
     out.clear();
-    for so in &epoch.sats {
+    obs_index.clear();
+    sin_el.clear();
+    for (i, so) in epoch.sats.iter().enumerate() {
         let pr = config
             .signals
             .iter()
@@ -486,8 +570,10 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
             .find_map(|s| so.find(b'C', s.freq.band, &s.code_attributes).map(|(_, v)| v.value))
             .filter(|v| v.is_finite() && *v > 0.0);
         if let Some(pr) = pr {
-            if let Some(g) = frame.satellite(source, so.sat, epoch.time, pr, t_select) {
+            if let Some(g) = frame.satellite_with(source, so.sat, epoch.time, pr, t_select, with_azimuth) {
                 out.push(g);
+                obs_index.push(i);
+                sin_el.push(f64::NAN);
             }
         }
     }
@@ -496,7 +582,43 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
 /// R = D Q_SD Dᵀ per group (module docs), zero between groups. Groups come in pairs (phase, code) per
 /// frequency over the same satellites; the SDs of a frequency are its phase SDs then its code SDs, each in the
 /// order of its entries in `sats`.
+///
+/// The groups cover `obs` in order, so the matrix is written row by row, each element once (no clearing of
+/// the n² buffer first: that memset was two thirds of this function's cost).
 fn fill_covariance(out: &mut DdEpoch) {
+    let n = out.obs.len();
+    let cov = &mut out.covariance_m2;
+    cov.clear();
+    let (mut sd_block, mut sat_block) = (0, 0);
+    let mut in_order = true;
+    'groups: for g in (0..out.groups.len()).step_by(2) {
+        let n_sats = out.groups[g].len + 1;
+        let ref_pos = out.sats[sat_block..sat_block + n_sats].iter().position(|s| s.is_reference).unwrap_or(0);
+        for b in 0..2 {
+            let Some(grp) = out.groups.get(g + b).copied() else { break };
+            let sds = sd_block + b * n_sats;
+            let v_ref = out.sds[sds + ref_pos].variance_m2;
+            let block = grp.range();
+            for i in grp.range() {
+                if cov.len() != i * n {
+                    in_order = false;
+                    break 'groups;
+                }
+                cov.extend((0..n).map(|j| if block.contains(&j) { v_ref } else { 0.0 }));
+                let q = out.obs[i].sat_index - sat_block;
+                cov[i * n + i] += out.sds[sds + q].variance_m2;
+            }
+        }
+        sd_block += 2 * n_sats;
+        sat_block += n_sats;
+    }
+    if !in_order || cov.len() != n * n {
+        fill_covariance_dense(out);
+    }
+}
+
+/// [`fill_covariance`] for groups in any order: clear the whole matrix, then write the blocks.
+fn fill_covariance_dense(out: &mut DdEpoch) {
     let n = out.obs.len();
     out.covariance_m2.clear();
     out.covariance_m2.resize(n * n, 0.0);

@@ -97,6 +97,19 @@ impl ReceiverFrame {
         pseudorange_m: f64,
         t_select: GpsTime,
     ) -> Option<SatGeometry> {
+        self.satellite_with(source, sat, t_tag, pseudorange_m, t_select, true)
+    }
+
+    /// [`Self::satellite`], with the azimuth (an `atan2`) only when `with_azimuth`; NaN otherwise.
+    pub fn satellite_with<S: SatelliteSource + ?Sized>(
+        &self,
+        source: &S,
+        sat: SatId,
+        t_tag: GpsTime,
+        pseudorange_m: f64,
+        t_select: GpsTime,
+        with_azimuth: bool,
+    ) -> Option<SatGeometry> {
         if !pseudorange_m.is_finite() || pseudorange_m <= 0.0 {
             return None;
         }
@@ -113,7 +126,7 @@ impl ReceiverFrame {
         let los = (rot - self.pos_m) / range;
         let enu = self.enu * los;
         let elevation_rad = enu.z.clamp(-1.0, 1.0).asin();
-        let mut azimuth_rad = enu.x.atan2(enu.y);
+        let mut azimuth_rad = if with_azimuth { enu.x.atan2(enu.y) } else { f64::NAN };
         if azimuth_rad < 0.0 {
             azimuth_rad += std::f64::consts::TAU;
         }

@@ -14,6 +14,7 @@
 //!   [`CachedEphemerides`]: the store through one epoch's table of states).
 //! - [`geometry`]: per-receiver timing (emission time, Sagnac), range, line of sight, elevation, clock.
 //! - [`matching`]: [`match_epochs`], nearest-time pairing of base and rover tags.
+//! - [`obs_scan`]: the observables of a satellite the differencer uses, found in one pass over its signals.
 //! - [`slip`]: [`SlipDetector`] and [`SlipFlags`]: LLI, geometry-free, phase-minus-code, Doppler.
 //! - [`reference`](mod@reference): [`choose_reference`], the highest satellite, changed only when needed.
 //! - [`rereference`](mod@rereference): [`rereference()`], DD series re-expressed under a new reference.
@@ -29,6 +30,7 @@ pub mod error;
 pub mod geometry;
 pub mod ids;
 pub mod matching;
+pub mod obs_scan;
 pub mod reference;
 pub mod rereference;
 pub mod slip;
