@@ -24,6 +24,7 @@
 //! - [`report`]: the comparison report: the paper's Tables 2 and 3, LOM, baseline length, TTFF, truth errors.
 //! - [`plots`]: the comparison figures (plotters, PNG and SVG, bundled font).
 //! - [`progress`]: a progress bar on stderr when it is a terminal.
+//! - [`fixed_fmt`]: fixed-point decimal formatting of `f64`, byte-identical to `format!`, for the `.pos` lines.
 //! - [`error`]: [`Error`], wrapping the layers' errors into one line each.
 
 pub mod batch_cmd;
@@ -35,6 +36,7 @@ pub mod diag;
 pub mod engine;
 pub mod error;
 pub mod fix_validation;
+pub mod fixed_fmt;
 pub mod multipath;
 pub mod output;
 pub mod plots;

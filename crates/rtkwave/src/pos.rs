@@ -5,6 +5,7 @@
 //! `GPST latitude(deg) longitude(deg) height(m) Q ns sdn sde sdu sdne sdeu sdun age(s) ratio`, where Q = 1 fixed,
 //! 2 float, 5 single; the cross terms are RTKLIB's signed square roots of the ENU covariance entries.
 
+use crate::fixed_fmt::{push_fixed, push_uint};
 use rtkwave_core::{coords::ecef_to_enu_rotation, Ecef, Geodetic, GpsTime};
 use std::fmt::Write as _;
 
@@ -82,29 +83,127 @@ pub fn write_record(out: &mut String, r: &PosRecord) {
     let rot = ecef_to_enu_rotation(&g);
     let c = nalgebra::Matrix3::from_fn(|i, j| r.cov_ecef_m2[i][j]);
     let q = rot * c * rot.transpose(); // ENU covariance
-    let _ = writeln!(
-        out,
-        "{} {:14.9} {:14.9} {:10.4} {:3} {:3} {:8.4} {:8.4} {:8.4} {:8.4} {:8.4} {:8.4} {:6.2} {:6.1}",
-        r.time,
-        g.lat_rad.to_degrees(),
-        g.lon_rad.to_degrees(),
-        g.height_m,
-        r.quality.code(),
-        r.nsat,
+                                       // `format!("{} {:14.9} {:14.9} {:10.4} {:3} {:3} {:8.4} ×6 {:6.2} {:6.1}")` with the time as
+                                       // `GpsTime`'s Display, written by `fixed_fmt` (byte-identical, ≈ 15× fewer instructions; unit tests there
+                                       // and below).
+    push_time(out, r.time);
+    let fields: [(f64, usize, usize); 3] =
+        [(g.lat_rad.to_degrees(), 14, 9), (g.lon_rad.to_degrees(), 14, 9), (g.height_m, 10, 4)];
+    for (x, width, decimals) in fields {
+        out.push(' ');
+        push_fixed(out, x, width, decimals, false);
+    }
+    out.push(' ');
+    push_uint(out, u64::from(r.quality.code()), 3, false);
+    out.push(' ');
+    push_uint(out, r.nsat as u64, 3, false);
+    let sigmas = [
         q[(1, 1)].max(0.0).sqrt(),
         q[(0, 0)].max(0.0).sqrt(),
         q[(2, 2)].max(0.0).sqrt(),
         signed_sqrt(q[(1, 0)]),
         signed_sqrt(q[(0, 2)]),
         signed_sqrt(q[(2, 1)]),
-        r.age_s,
-        r.ratio,
-    );
+    ];
+    for x in sigmas {
+        out.push(' ');
+        push_fixed(out, x, 8, 4, false);
+    }
+    out.push(' ');
+    push_fixed(out, r.age_s, 6, 2, false);
+    out.push(' ');
+    push_fixed(out, r.ratio, 6, 1, false);
+    out.push('\n');
+}
+
+/// `time` as `GpsTime`'s Display writes it (`YYYY/MM/DD HH:MM:SS.SSS`, rounded to the millisecond).
+fn push_time(out: &mut String, time: GpsTime) {
+    let ms = (time.nanos() as f64 / 1e6).round() as i64 * 1_000_000;
+    let (y, mo, d, h, mi, s) = GpsTime::from_nanos(ms).to_calendar();
+    if !(0..=9999).contains(&y) {
+        let _ = write!(out, "{time}");
+        return;
+    }
+    push_uint(out, y as u64, 4, true);
+    out.push('/');
+    push_uint(out, u64::from(mo), 2, true);
+    out.push('/');
+    push_uint(out, u64::from(d), 2, true);
+    out.push(' ');
+    push_uint(out, u64::from(h), 2, true);
+    out.push(':');
+    push_uint(out, u64::from(mi), 2, true);
+    out.push(':');
+    push_fixed(out, s, 6, 3, true);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The line as `format!` writes it (the implementation before `fixed_fmt`).
+    fn reference_line(r: &PosRecord) -> String {
+        let g = Geodetic::from_ecef(&r.pos_m);
+        let rot = ecef_to_enu_rotation(&g);
+        let c = nalgebra::Matrix3::from_fn(|i, j| r.cov_ecef_m2[i][j]);
+        let q = rot * c * rot.transpose();
+        format!(
+            "{} {:14.9} {:14.9} {:10.4} {:3} {:3} {:8.4} {:8.4} {:8.4} {:8.4} {:8.4} {:8.4} {:6.2} {:6.1}\n",
+            r.time,
+            g.lat_rad.to_degrees(),
+            g.lon_rad.to_degrees(),
+            g.height_m,
+            r.quality.code(),
+            r.nsat,
+            q[(1, 1)].max(0.0).sqrt(),
+            q[(0, 0)].max(0.0).sqrt(),
+            q[(2, 2)].max(0.0).sqrt(),
+            signed_sqrt(q[(1, 0)]),
+            signed_sqrt(q[(0, 2)]),
+            signed_sqrt(q[(2, 1)]),
+            r.age_s,
+            r.ratio,
+        )
+    }
+
+    #[test]
+    fn line_is_byte_identical_to_format() {
+        let mut state = 11u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let t0 = GpsTime::from_calendar(2010, 3, 18, 5, 0, 0.0).unwrap();
+        for i in 0..20_000 {
+            let lat = (next() - 0.5) * 179.0;
+            let lon = (next() - 0.5) * 359.0;
+            let h = (next() - 0.3) * 9000.0;
+            let pos = Geodetic::from_degrees(lat, lon, h).to_ecef();
+            let s = 10f64.powf(-6.0 * next());
+            let cov = [
+                [s * next(), s * (next() - 0.5) * 0.1, s * (next() - 0.5) * 0.1],
+                [0.0, s * next(), s * (next() - 0.5) * 0.1],
+                [0.0, 0.0, s * next()],
+            ];
+            let cov = [
+                [cov[0][0], cov[0][1], cov[0][2]],
+                [cov[0][1], cov[1][1], cov[1][2]],
+                [cov[0][2], cov[1][2], cov[2][2]],
+            ];
+            let r = PosRecord {
+                time: t0.add_s(i as f64 * 0.37 + next() * 1e-3),
+                pos_m: pos,
+                cov_ecef_m2: cov,
+                quality: [Quality::Fixed, Quality::Float, Quality::Single][i % 3],
+                nsat: i % 20,
+                age_s: next() * 30.0,
+                ratio: next() * 2000.0,
+            };
+            let mut got = String::new();
+            write_record(&mut got, &r);
+            assert_eq!(got, reference_line(&r));
+        }
+    }
 
     #[test]
     fn line_matches_rtklib_layout() {
