@@ -319,7 +319,7 @@ impl Differencer {
         for k in 0..self.config.signals.len() {
             self.form_signal(k, out);
         }
-        fill_covariance(out);
+        fill_covariance(out, &mut self.scratch);
         // Lost since the previous formed epoch.
         for &(sat, k) in &self.prev_used {
             if !self.cur_used.contains(&(sat, k)) {
@@ -583,9 +583,10 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
 /// frequency over the same satellites; the SDs of a frequency are its phase SDs then its code SDs, each in the
 /// order of its entries in `sats`.
 ///
-/// The groups cover `obs` in order, so the matrix is written row by row, each element once (no clearing of
-/// the n² buffer first: that memset was two thirds of this function's cost).
-fn fill_covariance(out: &mut DdEpoch) {
+/// The groups cover `obs` in order, so the matrix is appended row by row: per group one template row (zeros,
+/// σ²_SD(ref) over the group's columns) copied for each of its rows, then the diagonal term. No clearing of the
+/// n² buffer first (that memset was two thirds of the previous version's cost). `row` is scratch.
+fn fill_covariance(out: &mut DdEpoch, row: &mut Vec<f64>) {
     let n = out.obs.len();
     let cov = &mut out.covariance_m2;
     cov.clear();
@@ -596,15 +597,20 @@ fn fill_covariance(out: &mut DdEpoch) {
         let ref_pos = out.sats[sat_block..sat_block + n_sats].iter().position(|s| s.is_reference).unwrap_or(0);
         for b in 0..2 {
             let Some(grp) = out.groups.get(g + b).copied() else { break };
+            if grp.len == 0 {
+                continue;
+            }
+            if cov.len() != grp.start * n || grp.start + grp.len > n {
+                in_order = false;
+                break 'groups;
+            }
             let sds = sd_block + b * n_sats;
             let v_ref = out.sds[sds + ref_pos].variance_m2;
-            let block = grp.range();
+            row.clear();
+            row.resize(n, 0.0);
+            row[grp.range()].fill(v_ref);
             for i in grp.range() {
-                if cov.len() != i * n {
-                    in_order = false;
-                    break 'groups;
-                }
-                cov.extend((0..n).map(|j| if block.contains(&j) { v_ref } else { 0.0 }));
+                cov.extend_from_slice(row);
                 let q = out.obs[i].sat_index - sat_block;
                 cov[i * n + i] += out.sds[sds + q].variance_m2;
             }

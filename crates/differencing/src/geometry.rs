@@ -65,6 +65,7 @@ impl SatGeometry {
 
 /// Rotates an Earth-fixed position by the Earth's rotation during `tau_s` (IS-GPS-200 §20.3.3.4.3.4):
 /// the position in the frame of the later (reception) epoch.
+#[inline]
 pub fn earth_rotation(pos_m: &Ecef, tau_s: f64) -> Ecef {
     // Taylor polynomials for the tiny angle (≈ 5·10⁻⁶ rad), within an ulp of libm's sin_cos and far cheaper.
     let (s, c) = rtkwave_orbit::emission::small_angle_sin_cos(EARTH_ROTATION_RAD_S * tau_s);
@@ -153,13 +154,30 @@ pub fn estimate_clock_s(geoms: &[SatGeometry], scratch: &mut Vec<f64>) -> Option
     median(scratch).map(|m| m / SPEED_OF_LIGHT_M_S)
 }
 
-/// Median of `v` (reordered in place), `None` when empty.
+/// Largest slice [`median`] sorts by insertion.
+const SMALL_SORT: usize = 32;
+
+/// Median of `v` (reordered in place: sorted by `total_cmp`), `None` when empty.
 pub fn median(v: &mut [f64]) -> Option<f64> {
     let n = v.len();
     if n == 0 {
         return None;
     }
-    v.sort_unstable_by(|a, b| a.total_cmp(b));
+    if n <= SMALL_SORT {
+        // Insertion sort: for the ≤ a few dozen values of an epoch cheaper than the library sort's set-up. The
+        // order is total (`total_cmp`), so the sorted sequence, hence the median, is the library sort's.
+        for i in 1..n {
+            let x = v[i];
+            let mut j = i;
+            while j > 0 && v[j - 1].total_cmp(&x).is_gt() {
+                v[j] = v[j - 1];
+                j -= 1;
+            }
+            v[j] = x;
+        }
+    } else {
+        v.sort_unstable_by(|a, b| a.total_cmp(b));
+    }
     Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
 }
 
@@ -202,6 +220,29 @@ mod tests {
         assert!((est - clock).abs() < 1e-14);
         // The Sagnac term itself is tens of metres here: it was not a no-op.
         assert!(((sat_eci - rx).norm() - range_true).abs() > 1.0);
+    }
+
+    #[test]
+    fn median_by_insertion_is_the_library_sorts() {
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for n in 1..=40 {
+            for _ in 0..50 {
+                let mut v: Vec<f64> = (0..n)
+                    .map(|_| {
+                        x ^= x << 13;
+                        x ^= x >> 7;
+                        x ^= x << 17;
+                        [((x % 2001) as f64 - 1000.0) * 0.37, 0.0, -0.0, 5.0][(x >> 40) as usize % 4]
+                    })
+                    .collect();
+                let mut sorted = v.clone();
+                sorted.sort_unstable_by(|a, b| a.total_cmp(b));
+                let m = median(&mut v).unwrap();
+                let want = if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) };
+                assert_eq!(m.to_bits(), want.to_bits());
+                assert!(v.iter().zip(&sorted).all(|(a, b)| a.to_bits() == b.to_bits()));
+            }
+        }
     }
 
     #[test]

@@ -451,8 +451,8 @@ impl SppSolver {
                     }
                     _ => 0.0,
                 };
-                c.tropo_m = if cfg.troposphere && !c.below_mask { site.delay_m(el) } else { 0.0 };
                 let s = el.sin();
+                c.tropo_m = if cfg.troposphere && !c.below_mask { site.delay_from_sin_m(el, s) } else { 0.0 };
                 let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);
                 c.weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
             } else if !on_earth {

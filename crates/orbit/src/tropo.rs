@@ -90,10 +90,17 @@ impl SaastamoinenSite {
 
     /// The slant delay at elevation `el_rad`, m (0 at or below the horizon and outside the height range).
     pub fn delay_m(&self, el_rad: f64) -> f64 {
+        self.delay_from_sin_m(el_rad, el_rad.sin())
+    }
+
+    /// [`Self::delay_m`] with `sin_el` = sin(`el_rad`) supplied by a caller that needs it anyway (the SPP
+    /// weight), so that it is computed once.
+    #[inline]
+    pub fn delay_from_sin_m(&self, el_rad: f64, sin_el: f64) -> f64 {
         if el_rad.is_nan() || el_rad <= 0.0 || self.hydro_zenith_m.is_nan() {
             return 0.0;
         }
-        let cos_z = el_rad.sin();
+        let cos_z = sin_el;
         let hydro = self.hydro_zenith_m / cos_z;
         let wet = self.wet_zenith_m / cos_z;
         hydro + wet
