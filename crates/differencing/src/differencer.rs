@@ -102,6 +102,11 @@ pub struct Differencer {
     candidates: Vec<Candidate>,
     prev_used: Vec<(SatId, usize)>,
     cur_used: Vec<(SatId, usize)>,
+    /// Per (satellite, signal) ([`used_key`]): the `generation` of the last formed epoch that used it, so that
+    /// "was it used at the previous formed epoch" is a lookup rather than a search of `prev_used`.
+    used_generation: Vec<u64>,
+    /// Counts the formed epochs (step 5); starts at 2 so that no entry reads as used before the first.
+    generation: u64,
     scratch: Vec<f64>,
 }
 
@@ -138,6 +143,8 @@ impl Differencer {
             candidates: Vec::with_capacity(64),
             prev_used: Vec::with_capacity(64 * n),
             cur_used: Vec::with_capacity(64 * n),
+            used_generation: vec![0; USED_CONSTELLATIONS * USED_PRNS * n],
+            generation: 2,
             scratch: Vec::with_capacity(64),
             config,
         })
@@ -160,6 +167,8 @@ impl Differencer {
         self.base_slips.reset();
         self.rover_slips.reset();
         self.prev_used.clear();
+        // Nothing stored can equal the next formed epoch's generation − 1.
+        self.generation += 2;
     }
 
     /// Forms the double differences of one matched epoch into `out` (overwritten). See the module docs for the
@@ -316,13 +325,14 @@ impl Differencer {
 
         // 5. Per frequency: reference, SDs, DDs.
         self.cur_used.clear();
+        self.generation += 1;
         for k in 0..self.config.signals.len() {
             self.form_signal(k, out);
         }
         fill_covariance(out, &mut self.scratch);
         // Lost since the previous formed epoch.
         for &(sat, k) in &self.prev_used {
-            if !self.cur_used.contains(&(sat, k)) {
+            if self.used_generation[used_key(sat, k, self.references.len())] != self.generation {
                 out.lost.push((sat, self.config.signals[k].freq));
             }
         }
@@ -353,6 +363,7 @@ impl Differencer {
         }
         self.references[k] = Some(reference);
         let w = &self.config.weighting;
+        let n_signals = self.references.len();
         let sat0 = out.sats.len();
         let sd0 = out.sds.len();
         let mut ref_member = None;
@@ -410,11 +421,12 @@ impl Differencer {
                 rover_flags: m.rover_flags,
                 base_flags: m.base_flags,
                 is_reference: m.sat == reference,
-                joined: !self.prev_used.contains(&(m.sat, k)),
+                joined: self.used_generation[used_key(m.sat, k, n_signals)] != self.generation - 1,
                 phase_code: m.phase_code,
                 code_code: m.code_code,
             });
             self.cur_used.push((m.sat, k));
+            self.used_generation[used_key(m.sat, k, n_signals)] = self.generation;
             self.sat_members.push(mi);
         }
         out.sds.extend_from_slice(&self.code_sds);
@@ -531,6 +543,17 @@ pub(crate) fn common_by_lookups<'o>(rover: &'o SatObs, base: &'o SatObs, spec: &
         doppler_hz: (at_phase(rover, b'D'), at_phase(base, b'D')),
         cn0_dbhz: (at_phase(rover, b'S'), at_phase(base, b'S')),
     })
+}
+
+/// Rows of the (satellite, signal) usage table: one per constellation.
+const USED_CONSTELLATIONS: usize = 7;
+/// Columns: every `u8` PRN.
+const USED_PRNS: usize = 256;
+
+/// Index of (`sat`, signal `k`) in the usage table of `n_signals` signals.
+#[inline]
+fn used_key(sat: SatId, k: usize, n_signals: usize) -> usize {
+    ((sat.constellation as usize) * USED_PRNS + sat.prn as usize) * n_signals + k
 }
 
 /// Bit-equal positions (a static base: its frame is reused).

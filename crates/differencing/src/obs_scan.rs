@@ -218,3 +218,80 @@ pub fn common_phase_code<'o>(
         cn0_dbhz: (optional(&rs.cn0, rover.1), optional(&bs.cn0, base.1)),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::differencer::common_by_lookups;
+    use crate::DdConfig;
+    use rtkwave_core::SatId;
+
+    fn random_obs(x: &mut u64, sat: SatId) -> SatObs {
+        let mut next = || {
+            *x ^= *x << 13;
+            *x ^= *x >> 7;
+            *x ^= *x << 17;
+            *x
+        };
+        let n = (next() % 24) as usize;
+        let signals = (0..n)
+            .map(|_| {
+                let kind = b"LLCCDSX"[(next() % 7) as usize];
+                let band = b"1125"[(next() % 4) as usize];
+                let attr = b"CWXWPLQ"[(next() % 7) as usize];
+                let value = [f64::NAN, 0.0, f64::INFINITY, 2.1e7, 1.1e8, -1234.5, 42.0, 7.0, 3e5]
+                    [(next() % 9) as usize]
+                    + (next() % 1000) as f64 * 1e-3;
+                let lli = if next() % 3 == 0 { Some((next() % 4) as u8) } else { None };
+                (ObsCode([kind, band, attr]), ObsValue { value, lli, snr: None })
+            })
+            .collect();
+        SatObs { sat, signals }
+    }
+
+    /// The one-pass choice against the per-attribute lookups it replaces, on random signal lists with repeated
+    /// codes, unusable values (NaN, ∞, 0) and codes of unconfigured bands: the same codes, the same values (the
+    /// same first occurrences) and the same Doppler and C/N0, or both nothing.
+    #[test]
+    fn one_pass_choice_is_the_lookups_choice() {
+        let mut odd = DdConfig::gps_l1_l2();
+        odd.signals.push(crate::SignalSpec::gps_l5());
+        odd.signals[1].phase_attributes = b"XWWL".to_vec();
+        for cfg in [DdConfig::gps_l1_l2(), odd] {
+            let tables = RankTables::new(&cfg.signals).unwrap();
+            let (mut rs, mut bs) = (SatScan::new(tables.len()), SatScan::new(tables.len()));
+            let mut x = 0x2545_F491_4F6C_DD1D_u64;
+            let (mut found, mut total) = (0, 0);
+            for _ in 0..20_000 {
+                let (ro, bo) = (random_obs(&mut x, SatId::gps(7)), random_obs(&mut x, SatId::gps(7)));
+                rs.fill(&tables, &ro);
+                bs.fill(&tables, &bo);
+                for (k, spec) in cfg.signals.iter().enumerate() {
+                    let a = common_phase_code(&tables, k, spec.freq.band, (&rs, &ro), (&bs, &bo));
+                    let b = common_by_lookups(&ro, &bo, spec);
+                    total += 1;
+                    match (a, b) {
+                        (None, None) => {}
+                        (Some(a), Some(b)) => {
+                            found += 1;
+                            assert_eq!(a.phase.0, b.phase.0);
+                            assert_eq!(a.code.0, b.code.0);
+                            for (p, q) in [(a.phase.1, b.phase.1), (a.phase.2, b.phase.2), (a.code.1, b.code.1)]
+                                .into_iter()
+                                .chain([(a.code.2, b.code.2)])
+                            {
+                                assert!(std::ptr::eq(p, q));
+                            }
+                            let bits = |(u, v): (f64, f64)| (u.to_bits(), v.to_bits());
+                            assert_eq!(bits(a.doppler_hz), bits(b.doppler_hz));
+                            assert_eq!(bits(a.cn0_dbhz), bits(b.cn0_dbhz));
+                        }
+                        (a, b) => panic!("{ro:?} {bo:?} signal {k}: {:?} vs {:?}", a.is_some(), b.is_some()),
+                    }
+                }
+            }
+            // Both outcomes were exercised.
+            assert!(found > 200 && found < total, "{found} of {total}");
+        }
+    }
+}
