@@ -17,6 +17,14 @@
 //!
 //! All buffers live in the differencer and in the caller's [`DdEpoch`]; after the first epochs (capacity
 //! reached) a call allocates nothing.
+//!
+//! Cost (callgrind, `rtkwave solve` UPC L1+L2 WAV, 3600 epochs, ≈ 9 satellites): 80.1 k instructions per
+//! epoch before, 53.7 k after reorganising without changing a single bit of the output (the DdEpoch of every
+//! epoch of the day and the run's `.pos` were compared with the previous implementation's): the observables of
+//! a satellite found in one pass over its signals ([`crate::obs_scan`]) and its `ObsEpoch` entry kept with its
+//! geometry; phase and code SDs in one pass with sin(e) once per receiver and satellite; no base azimuth (not
+//! reported); the base frame reused while the base does not move; the covariance written row by row instead of
+//! cleared first; joined/lost by a generation table; the slip tests' medians by insertion sort.
 
 use rtkwave_core::{Ecef, EpochFlag, ObsCode, ObsEpoch, SatId, SatObs};
 

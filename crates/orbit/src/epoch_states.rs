@@ -19,6 +19,11 @@
 //!
 //! t₀ is the satellite-clock emission time t_rx − P/c of the first code of the rover epoch: the true emission
 //! times sought are within the satellite clock offset (≤ 1 ms) of it.
+//!
+//! Cost of [`EpochStates::fill`] (callgrind, UPC L1+L2, ≈ 9 satellites): 21.8 k instructions per epoch before,
+//! 17.7 k after (the windowed [`EphemerisStore::select`], no re-validation of the store's records); the
+//! lookups [`EpochStates::get`] are a direct index by PRN (four per satellite and epoch in the double
+//! differences). Results bit-identical.
 
 use crate::emission::{check_pseudorange, emission_time_with, Emission};
 use crate::{broadcast, EphemerisStore, OrbitError};

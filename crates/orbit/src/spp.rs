@@ -24,6 +24,12 @@
 //! saves the iteration that would find the clock.
 //!
 //! All buffers are fixed-size arrays inside [`SppSolver`] and [`SppSolution`]: no heap allocation per epoch.
+//!
+//! Cost of the engine's seeded [`SppSolver::solve_with_states`] (callgrind, UPC, ≈ 9 satellites, 3
+//! linearisations per epoch): 27.8 k instructions per epoch before, 25.7 k after (O(1) table lookups, one
+//! sin(e) for the weight and the troposphere); bit-identical. What remains is arithmetic the results depend on
+//! bit for bit: three Sagnac range iterations per satellite and linearisation, one atmosphere evaluation
+//! (two atan2, Klobuchar's trigonometry), the DOPs' sin/cos.
 
 use crate::emission::{range_with_earth_rotation, Emission};
 use crate::group_delay::{clock_bias_for_s, ClockSignal, GAMMA_L1_L2};
