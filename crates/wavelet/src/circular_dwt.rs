@@ -35,6 +35,7 @@ use crate::multilevel::Dwt;
 /// Where a band's outputs go: element k of a circular sequence of `n` values rotated by a base.
 trait Out {
     fn write(&mut self, base: usize, k: usize, v: f64);
+    #[inline(always)]
     fn write2(&mut self, base: usize, k: usize, v: [f64; 2]) {
         self.write(base, k, v[0]);
         self.write(base, k + 1, v[1]);
@@ -59,7 +60,7 @@ impl Plain {
 }
 
 impl Out for Plain {
-    #[inline]
+    #[inline(always)]
     fn write(&mut self, base: usize, k: usize, v: f64) {
         let n = self.n;
         let q = if base + k >= n { base + k - n } else { base + k };
@@ -74,7 +75,7 @@ impl Out for Plain {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn write2(&mut self, base: usize, k: usize, v: [f64; 2]) {
         let n = self.n;
         let q = if base + k >= n { base + k - n } else { base + k };
@@ -130,7 +131,7 @@ impl Split {
 }
 
 impl Out for Split {
-    #[inline]
+    #[inline(always)]
     fn write(&mut self, base: usize, k: usize, v: f64) {
         let n = self.n;
         let mut q = base + k + self.pad_l;
@@ -187,6 +188,38 @@ impl Taps {
     }
 }
 
+/// Outputs of a band computed together: four at a time from each `quads` entry, two from each `pairs` entry.
+#[derive(Debug, Clone, Default)]
+struct Cover {
+    quads: Vec<u32>,
+    pairs: Vec<u32>,
+}
+
+impl Cover {
+    /// Groups covering the ascending outputs `ks` of a band of `n ≥ 2` (a group may include outputs that did not
+    /// need recomputing: recomputing them gives the same bits).
+    fn new(ks: &[usize], n: usize) -> Self {
+        let mut c = Cover::default();
+        let mut covered = vec![false; n];
+        for &k in ks {
+            if covered[k] {
+                continue;
+            }
+            let width = if n >= 4 && ks.iter().filter(|&&j| (k..k + 4).contains(&j)).count() >= 3 { 4 } else { 2 };
+            let k0 = k.min(n - width);
+            if width == 4 { &mut c.quads } else { &mut c.pairs }.push(k0 as u32);
+            covered[k0..k0 + width].fill(true);
+        }
+        c
+    }
+
+    /// Number of outputs the groups compute.
+    #[cfg(test)]
+    fn len(&self) -> usize {
+        4 * self.quads.len() + 2 * self.pairs.len()
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Level {
     n: usize,
@@ -194,11 +227,11 @@ struct Level {
     /// Coefficients shared between windows `2^j` apart (levels 1..=J); `mask = 2^j − 1` then.
     reuse: bool,
     mask: usize,
-    /// Per band, the outputs a window recomputes when the same phase was computed `2^j` samples earlier, as
-    /// the first k of pairs (k, k + 1) (with `n = 1`: just 0).
-    stale: [Vec<u32>; 2],
-    /// The same for all outputs `0..n`.
-    all: Vec<u32>,
+    /// Per band, the outputs a window recomputes when the same phase was computed `2^j` samples earlier (with
+    /// `n = 1`: the one output).
+    stale: [Cover; 2],
+    /// All outputs `0..n`.
+    all: Cover,
     /// Outputs shared (shifted by one) with the window `2^j` earlier in every band: a contiguous part of the
     /// detail outputs not recomputed (for the running medians).
     interior: std::ops::Range<usize>,
@@ -223,8 +256,8 @@ pub(crate) struct CircularDwt {
     t: usize,
     levels: Vec<Level>,
     ext: Vec<f64>,
-    /// Scratch of the paired outputs.
-    acc: Box<[f64; 2]>,
+    /// Scratch of the outputs computed together.
+    acc: Box<[f64; 4]>,
 }
 
 /// Margins an analysis level with `taps` reads beyond its input `0..n_in`: output k reads `2k + o − m`.
@@ -235,22 +268,6 @@ fn margins(taps: &[Taps; 2], o: usize) -> (usize, usize) {
         pads.1 = pads.1.max(o.saturating_sub(t.m0 + 1));
     }
     pads
-}
-
-/// First outputs of pairs `(k, k + 1)` covering the ascending outputs `ks` of a band of `n ≥ 2` (a pair may
-/// include an output that did not need recomputing: recomputing it gives the same bits).
-fn pair_starts(ks: &[usize], n: usize) -> Vec<u32> {
-    let mut out: Vec<u32> = Vec::new();
-    let mut covered = 0;
-    for &k in ks {
-        if !out.is_empty() && k < covered {
-            continue;
-        }
-        let k0 = k.min(n - 2);
-        out.push(k0 as u32);
-        covered = k0 + 2;
-    }
-    out
 }
 
 /// Outputs k and k + 1 of a band with the T taps `h` from the split ring `src`, whose output k reads positions
@@ -285,34 +302,74 @@ fn pair<const T: usize>(h: &[Tap2], src: &Split, r: usize, acc: &mut [f64; 2]) -
     Some(())
 }
 
-/// Outputs `k0, k0 + 1` for each `k0` of `pairs` of a band with T = `taps.h.len()` taps (T given as a constant,
-/// or 0 for any), whose output k reads positions `r0 + 2k − t` of `src`, written to `out` (rotated by `base`).
+/// Outputs k .. k + 4 of a band, as [`pair`] (lane l reads positions `r + 2l − t`).
+#[inline(always)]
+fn quad<const T: usize>(h: &[Tap2], src: &Split, r: usize, acc: &mut [f64; 4]) -> Option<()> {
+    let h: &[Tap2; T] = h.try_into().ok()?;
+    let p = r & 1;
+    let (a, b) = (&src.buf[p], &src.buf[p ^ 1]);
+    let (na, nb) = (T.div_ceil(2), T / 2);
+    let ia = r >> 1;
+    let wa = a.get(ia.checked_sub(na - 1)?..ia + 4)?;
+    let wb = match nb {
+        0 => &[][..],
+        _ => {
+            let ib = r.checked_sub(1)? >> 1;
+            b.get(ib.checked_sub(nb - 1)?..ib + 4)?
+        }
+    };
+    let mut l = [0.0f64; 4];
+    #[allow(clippy::needless_range_loop)] // t indexes h and selects the parity
+    for t in 0..T {
+        let (w, i) = if t % 2 == 0 { (wa, na - 1 - t / 2) } else { (wb, nb - 1 - t / 2) };
+        l[0] += h[t].0[0] * w[i];
+        l[1] += h[t].0[1] * w[i + 1];
+        l[2] += h[t].0[0] * w[i + 2];
+        l[3] += h[t].0[1] * w[i + 3];
+    }
+    *acc = l;
+    Some(())
+}
+
+/// The outputs of `cover` of a band with T = `taps.h.len()` taps (T given as a constant, or 0 for any), whose
+/// output k reads positions `r0 + 2k − t` of `src`, written to `out` (rotated by `base`).
 #[inline(always)]
 fn band<const T: usize>(
     taps: &Taps,
     src: &Split,
     r0: usize,
-    pairs: &[u32],
+    cover: &Cover,
     out: &mut impl Out,
     base: usize,
-    acc: &mut [f64; 2],
+    acc: &mut [f64; 4],
 ) {
     if T != 0 && taps.h.len() == T {
-        for &k in pairs {
-            if pair::<T>(&taps.h2, src, r0 + 2 * k as usize, acc).is_none() {
+        for &k in &cover.quads {
+            let k = k as usize;
+            if quad::<T>(&taps.h2, src, r0 + 2 * k, acc).is_none() {
                 return;
             }
-            out.write2(base, k as usize, *acc);
+            out.write2(base, k, [acc[0], acc[1]]);
+            out.write2(base, k + 2, [acc[2], acc[3]]);
+        }
+        for &k in &cover.pairs {
+            let k = k as usize;
+            let Some(a2) = acc.first_chunk_mut::<2>() else { return };
+            if pair::<T>(&taps.h2, src, r0 + 2 * k, a2).is_none() {
+                return;
+            }
+            out.write2(base, k, *a2);
         }
         return;
     }
     macro_rules! fixed {
         ($($t:literal)*) => {
             match taps.h.len() {
-                $($t => band::<$t>(taps, src, r0, pairs, out, base, acc),)*
+                $($t => band::<$t>(taps, src, r0, cover, out, base, acc),)*
                 _ => {
-                    for &k in pairs {
-                        for k in [k as usize, k as usize + 1] {
+                    let groups = cover.quads.iter().map(|&k| (k as usize, 4)).chain(cover.pairs.iter().map(|&k| (k as usize, 2)));
+                    for (k0, width) in groups {
+                        for k in k0..k0 + width {
                             let r = r0 + 2 * k;
                             let mut v = 0.0;
                             for (t, &c) in taps.h.iter().enumerate() {
@@ -372,15 +429,15 @@ impl CircularDwt {
                 base: 0,
                 last: None,
             };
-            let starts = |ks: &[usize]| if n_out == 1 { vec![0] } else { pair_starts(ks, n_out) };
-            let all = starts(&(0..n_out).collect::<Vec<_>>());
+            let cover = |ks: &[usize]| if n_out == 1 { Cover::default() } else { Cover::new(ks, n_out) };
+            let all = cover(&(0..n_out).collect::<Vec<_>>());
             let dil = 1usize << (level - 1).min(usize::BITS as usize - 1);
             let deps = taps.clone().map(|t| match (dep_a, t.h.is_empty()) {
                 (Some((lo, hi)), false) => Some((lo + dil * t.m0, hi + dil * (t.end() - 1))),
                 _ => None,
             });
             let (mut stale, mut gather, mut ext_shift, mut mask, mut interior, phases);
-            (stale, gather, ext_shift, mask, interior) = ([Vec::new(), Vec::new()], Vec::new(), 0, 0, 0..0);
+            (stale, gather, ext_shift, mask, interior) = (<[Cover; 2]>::default(), Vec::new(), 0, 0, 0..0);
             if reuse {
                 let step = 2 * dil;
                 mask = step - 1;
@@ -395,7 +452,7 @@ impl CircularDwt {
                         *f = hi - lo + 1 >= n || (lo..=hi).any(|off| (pos + n - off % n) % n >= n - step);
                     }
                     let ks: Vec<usize> = (0..n_out).filter(|&k| fresh[b][k]).collect();
-                    stale[b] = if ks.is_empty() { Vec::new() } else { starts(&ks) };
+                    stale[b] = if ks.is_empty() { Cover::default() } else { cover(&ks) };
                 }
                 // the longest run of detail outputs kept
                 let (mut best, mut run_start) = (0..0, 0);
@@ -434,7 +491,7 @@ impl CircularDwt {
             t: 0,
             levels,
             ext: vec![0.0; max_ext],
-            acc: Box::new([0.0; 2]),
+            acc: Box::new([0.0; 4]),
         })
     }
 
@@ -502,10 +559,10 @@ impl CircularDwt {
                 let Some(phase) = level.phases.get_mut(s & level.mask) else { return };
                 let (ka, kd) = if phase.last == Some(s.wrapping_sub(step)) {
                     phase.base = if phase.base + 1 == level.n { 0 } else { phase.base + 1 };
-                    (&level.stale[0][..], &level.stale[1][..])
+                    (&level.stale[0], &level.stale[1])
                 } else {
                     phase.base = 0;
-                    (&level.all[..], &level.all[..])
+                    (&level.all, &level.all)
                 };
                 phase.last = Some(s);
                 let base = phase.base;
@@ -582,7 +639,7 @@ impl CircularDwt {
     /// Coefficients recomputed per window in steady state (detail, approximation), summed over the levels.
     #[cfg(test)]
     pub(crate) fn recomputed(&self) -> (usize, usize) {
-        let count = |b: usize| self.levels.iter().map(|l| if l.reuse { 2 * l.stale[b].len() } else { l.n }).sum();
+        let count = |b: usize| self.levels.iter().map(|l| if l.reuse { l.stale[b].len() } else { l.n }).sum();
         (count(1), count(0))
     }
 }
@@ -622,6 +679,32 @@ mod tests {
     }
 
     #[test]
+    fn default_configuration_stays_bit_identical_over_100000_windows() {
+        // Coefficients kept across windows are never recomputed in steady state, so any error would persist or
+        // grow; there is none: every window equals the full transform bit for bit.
+        let mut plan = Dwt::new(Wavelet::new("rbio3.5").unwrap(), Mode::Periodization, 64, 4).unwrap();
+        let mut reference = plan.clone();
+        let mut circ = CircularDwt::new(&plan).unwrap();
+        let mut x = [0.0; 64];
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for t in 0..100_064usize {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let v = 0.01 * (t as f64 * 0.11).sin() + ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e-3;
+            circ.push(v);
+            x[t % 64] = v;
+            if t >= 63 {
+                circ.forward();
+                circ.write_to(&mut plan);
+                let window: Vec<f64> = (0..64).map(|i| x[(t + 1 + i) % 64]).collect();
+                reference.forward(&window).unwrap();
+                assert_eq!(plan.coefficients(), reference.coefficients(), "t={t}");
+            }
+        }
+    }
+
+    #[test]
     fn odd_windows_and_other_modes_are_refused() {
         let w = Wavelet::new("rbio3.5").unwrap();
         assert!(CircularDwt::new(&Dwt::new(w.clone(), Mode::Periodization, 63, 2).unwrap()).is_none());
@@ -633,10 +716,11 @@ mod tests {
         // rbio3.5, τ = 64, 4 levels: detail 7 + 7 + 7 + 4 (12 taps), approximation 3 per level (4 taps).
         let plan = Dwt::new(Wavelet::new("rbio3.5").unwrap(), Mode::Periodization, 64, 4).unwrap();
         let circ = CircularDwt::new(&plan).unwrap();
-        // (as pairs: 0..4 and 28..32 for cD1)
+        // (in groups of four: 0..4 and 28..32 for cD1; in pairs for the approximations: 0..2, 30..32)
         assert_eq!(circ.recomputed(), (28, 16));
-        let stale: Vec<&[u32]> = circ.levels.iter().map(|l| &l.stale[1][..]).collect();
-        assert_eq!(stale[0], [0, 2, 28, 30]);
-        assert_eq!(stale[2], [0, 2, 4, 6]);
+        let stale: Vec<&[u32]> = circ.levels.iter().map(|l| &l.stale[1].quads[..]).collect();
+        assert_eq!(stale[0], [0, 28]);
+        assert_eq!(stale[2], [0, 4]);
+        assert_eq!(circ.levels[0].stale[0].pairs, [0, 30]);
     }
 }

@@ -66,8 +66,8 @@ use crate::point_synthesis::PointSynthesis;
 use crate::running_mad::RunningMad;
 use crate::sliding_dwt::SlidingDwt;
 use crate::threshold::{
-    apply_lambdas, highpass_gains, level_lambdas, level_lambdas_by, shrink, zeroed_count, NoiseSigma, ShrinkSummary,
-    ThresholdRule, ThresholdScope,
+    apply_lambdas, highpass_gains, level_lambdas, level_lambdas_by, shrink, universal_threshold, zeroed_count,
+    NoiseSigma, ShrinkSummary, ThresholdRule, ThresholdScope,
 };
 use crate::wavelet::Wavelet;
 
@@ -156,6 +156,8 @@ pub struct SlidingEstimator {
     plan_current: bool,
     scratch: Vec<f64>,
     gains: Vec<f64>,
+    /// `√(2 ln τ)`, the universal threshold per unit σ ([`universal_threshold`]`(1, τ)`).
+    factor: f64,
     plan: Dwt,
     last: Option<ShrinkSummary>,
 }
@@ -222,6 +224,7 @@ impl SlidingEstimator {
             plan_current: true,
             scratch: vec![0.0; longest],
             gains,
+            factor: universal_threshold(1.0, config.window),
             plan,
             last: None,
         })
@@ -368,6 +371,7 @@ impl SlidingEstimator {
         let start = circ.window_start();
         let (sigma_finest, lambda_finest) = level_lambdas_by(
             n,
+            self.factor,
             levels,
             &self.rule,
             &self.gains,

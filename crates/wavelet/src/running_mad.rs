@@ -119,43 +119,83 @@ impl RunningMad {
         };
         let e = n - interior.len();
         let edges = &mut l.edges[..e];
-        for (o, &v) in edges.iter_mut().zip(d[..interior.start].iter().chain(&d[interior.end..])) {
+        let (left, right) = edges.split_at_mut(interior.start.min(e));
+        for (o, &v) in left.iter_mut().zip(&d[..interior.start]) {
             *o = key(v);
         }
-        edges.sort_unstable();
-        let edges = &l.edges[..];
-        // Merge walk to the middle rank; both lists end in TOP, which is never taken before rank n.
-        let mid = n / 2;
-        let (mut i, mut j) = (0, 0);
-        let (mut prev, mut cur) = (0u64, 0u64);
-        for _ in 0..=mid {
-            prev = cur;
-            let (a, b) = (sorted[i], edges[j]);
-            let take_a = a <= b;
-            cur = if take_a { a } else { b };
-            i += take_a as usize;
-            j += !take_a as usize;
+        for (o, &v) in right.iter_mut().zip(&d[interior.end..]) {
+            *o = key(v);
         }
-        let upper = f64::from_bits(cur);
+        insertion_sort(edges);
+        // The K-th smallest of the union (K = n/2 + 1, the upper middle), and the one before it.
+        let (upper, lower) = kth_of_two(&sorted[..interior.len()], &l.edges[..e], n / 2 + 1);
+        let upper = f64::from_bits(upper);
         if n % 2 == 1 {
             upper
         } else {
-            0.5 * (f64::from_bits(prev) + upper)
+            0.5 * (f64::from_bits(lower) + upper)
         }
     }
 }
 
-/// Replace one occurrence of `old` (present) by `new` in the ascending `sorted`, keeping it ascending.
-fn replace(sorted: &mut [u64], old: u64, new: u64) {
-    let r = sorted.partition_point(|&x| x < old);
-    if new >= old {
-        let ins = r + 1 + sorted[r + 1..].partition_point(|&x| x < new);
-        sorted.copy_within(r + 1..ins, r);
-        sorted[ins - 1] = new;
+/// Ascending sort of a few keys (the edge coefficients of one window: a handful).
+fn insertion_sort(v: &mut [u64]) {
+    for i in 1..v.len() {
+        let x = v[i];
+        let mut j = i;
+        while j > 0 && v[j - 1] > x {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = x;
+    }
+}
+
+/// The k-th smallest (1-based, `1 ≤ k ≤ a.len() + b.len()`) of the union of the ascending `a` and `b`, and the
+/// (k−1)-th (0 for k = 1): the split `i` from `b`, `k − i` from `a` with `a[k−i−1] ≤ b[i]` and `b[i−1] ≤ a[k−i]`,
+/// found by bisection over i (Frederickson & Johnson 1982; O(log min(|a|, |b|)) comparisons).
+fn kth_of_two(a: &[u64], b: &[u64], k: usize) -> (u64, u64) {
+    let (m, e) = (a.len(), b.len());
+    let (mut lo, mut hi) = (k.saturating_sub(m), k.min(e));
+    // smallest i in lo..hi with a[k − 1 − i] ≤ b[i] (hi if none): the predicate rises with i
+    while lo < hi {
+        let i = (lo + hi) / 2;
+        if a[k - 1 - i] <= b[i] {
+            hi = i;
+        } else {
+            lo = i + 1;
+        }
+    }
+    let (i, j) = (lo, k - lo);
+    let at = |v: &[u64], c: usize, back: usize| if c >= back { v[c - back] } else { 0 };
+    let (ta, tb) = (at(a, j, 1), at(b, i, 1));
+    // the largest taken is the k-th; the (k−1)-th is the larger of the other top one and each side's second
+    let top = ta.max(tb);
+    let second = if ta >= tb {
+        at(a, j, 2).max(if i >= 1 { tb } else { 0 })
     } else {
-        let ins = sorted[..r].partition_point(|&x| x < new);
-        sorted.copy_within(ins..r, ins + 1);
-        sorted[ins] = new;
+        at(b, i, 2).max(if j >= 1 { ta } else { 0 })
+    };
+    (top, second)
+}
+
+/// Replace one occurrence of `old` (present) by `new` in the ascending `sorted`, keeping it ascending: the
+/// values between the two positions move by one (few, as the values change little from window to window).
+fn replace(sorted: &mut [u64], old: u64, new: u64) {
+    let mut i = sorted.partition_point(|&x| x < old);
+    if new >= old {
+        while let Some(&next) = sorted.get(i + 1).filter(|&&x| x < new) {
+            sorted[i] = next;
+            i += 1;
+        }
+    } else {
+        while let Some(&prev) = i.checked_sub(1).and_then(|j| sorted.get(j)).filter(|&&x| x > new) {
+            sorted[i] = prev;
+            i -= 1;
+        }
+    }
+    if let Some(x) = sorted.get_mut(i) {
+        *x = new;
     }
 }
 

@@ -225,13 +225,15 @@ pub(crate) fn level_lambdas(
     lambdas: &mut [Option<f64>],
 ) -> (f64, f64) {
     let median = |level: usize| median(level, plan.detail(level).unwrap_or(&[]));
-    level_lambdas_by(plan.signal_len(), plan.levels(), rule, gains, median, lambdas)
+    let factor = universal_threshold(1.0, plan.signal_len());
+    level_lambdas_by(plan.signal_len(), factor, plan.levels(), rule, gains, median, lambdas)
 }
 
 /// [`level_lambdas`] for a decomposition of `signal_len` samples into `levels` levels held elsewhere:
-/// `median(L)` must return `median(|d_L|)`.
+/// `median(L)` must return `median(|d_L|)`; `factor` must be `universal_threshold(1.0, signal_len)`.
 pub(crate) fn level_lambdas_by(
     signal_len: usize,
+    factor: f64,
     levels: usize,
     rule: &ThresholdRule,
     gains: &[f64],
@@ -246,7 +248,6 @@ pub(crate) fn level_lambdas_by(
         }
     };
     // λ = σ·√(2 ln n) with one n for every level: the factor once (bit-identical to `universal_threshold`).
-    let factor = universal_threshold(1.0, n);
     let universal = |sigma: f64| if n <= 1 { 0.0 } else { sigma * factor };
     let sigma_finest = sigma_at(1);
     let lambda_finest = universal(sigma_finest);
