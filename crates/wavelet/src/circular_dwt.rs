@@ -20,7 +20,12 @@
 //! those that read the newest samples or wrap around the window's ends, a set fixed by the filters and
 //! N — are recomputed, from the current window's coefficients one level finer. For rbio3.5, τ = 64 and four
 //! levels: 25 of the 60 detail coefficients (7, 7, 7, all 4) and 12 of the approximations (3 per level),
-//! ≈ 350 multiply-adds per window.
+//! ≈ 350 multiply-adds per window (the streams and window edges of [`crate::SlidingDwt`], which this replaces
+//! under periodisation, do about as many, with far more bookkeeping: 4 400 + 940 instructions per update there
+//! against ≈ 2 600 here, valgrind callgrind, `examples/push_count.rs`).
+//!
+//! Nothing is approximated and nothing drifts: no value is updated incrementally, each is recomputed from its
+//! inputs or kept as it was (`default_configuration_stays_bit_identical_over_100000_windows`).
 //!
 //! The rings a next level reads carry copies of their values beyond both ends and are stored split by
 //! parity ([`Split`]), so that the circular reads are plain contiguous loads and two neighbouring outputs are

@@ -18,45 +18,52 @@
 //!
 //! The result is that of "forward DWT of the window, thresholds, inverse DWT, newest sample", but computed as:
 //!
-//! * forward: [`SlidingDwt`] reads every coefficient whose inputs lie inside the window from undecimated
-//!   streams extended by one value per band and level per sample, and computes from the window only the few
-//!   near its edges (rbio3.5, τ = 64, 4 levels, periodization: 30 of 120 outputs), over an extension built by
-//!   a precomputed gather, with dot products unrolled per tap count; bit-identical to [`Dwt::forward`];
-//! * thresholds: the MAD median of each level from `RunningMad` (private module `running_mad`): the interior detail
-//!   coefficients are those of the window `2^L` samples earlier shifted by one, so they are kept sorted per
-//!   phase (one remove and one insert per window) and merged with the few sorted edge coefficients up to the
-//!   middle rank; the thresholds are then applied only to the coefficients the inverse form reads (and
-//!   counted on the finest band for the summary); the full band is thresholded only when
-//!   [`SlidingEstimator::last_reconstruction`] asks for it;
+//! * forward, periodisation with an even τ (the default): `CircularDwt` (private module `circular_dwt`) keeps
+//!   each level's coefficients per phase `s mod 2^j` of the window start; the window `2^j` samples later shares
+//!   every coefficient whose inputs miss the new samples (shifted by one), so only the others are recomputed,
+//!   two or four neighbouring outputs per packed dot product (rbio3.5, τ = 64, 4 levels: 25 of 60 detail and 12
+//!   of 60 approximation coefficients, ≈ 350 multiply-adds); the terms and their order are those of
+//!   [`Dwt::forward`], so the coefficients are bit-identical to it (tested over 100 000 windows);
+//! * forward, other modes: [`SlidingDwt`] reads every coefficient whose inputs lie inside the window from
+//!   undecimated streams extended by one value per band and level per sample, and computes from the window only
+//!   the few near its edges, over an extension built by a precomputed gather; bit-identical as well;
+//! * thresholds: the MAD median of each level from `RunningMad` (private module `running_mad`): the shared
+//!   detail coefficients are kept sorted per phase (one replacement per window), the few others are sorted
+//!   apart, and the middle ranks of the union are found by bisection; the thresholds are then applied only to
+//!   the coefficients the inverse form reads (and counted on the finest band for the summary); the full band is
+//!   thresholded only when [`SlidingEstimator::last_reconstruction`] asks for it;
 //! * inverse: only the newest sample (or the linear extrapolation), a fixed sparse linear form of the
 //!   thresholded coefficients ([`PointSynthesis`], 20 terms in that configuration) instead of the full inverse.
 //!
 //! [`SlidingEstimator::push_full_inverse`] keeps the full computation; `tests/fast_estimate.rs` checks the two
 //! agree to 1e-12 × (1 + max|x|) for every wavelet, boundary mode, window mode, rule, τ ∈ {4 … 64} and depth
-//! (observed: ≤ 5e-14), and the threshold summaries bit for bit.
+//! (observed: ≤ 4.6e-14), and the threshold summaries bit for bit.
 //!
 //! Instructions per update (valgrind callgrind: total of `examples/push_count.rs` with 10 000 updates minus
 //! that with 0, divided by 10 000, so ≈ 100 instructions of the example's own sample generation included;
 //! "full" = the full forward + inverse of commit 13235af, "streams" = commit 3c33ed9 (streams, point form,
-//! selection medians), "now" = incremental medians, lazy thresholds, gathered extension):
+//! selection medians), "incremental" = commit ad3e6c3 (incremental medians, lazy thresholds, gathered
+//! extension), "now" = circular per-phase forward under periodisation, medians by bisection):
 //!
 //! | configuration                                                  | τ = 4  | 8      | 16     | 32     | 64     |
 //! |----------------------------------------------------------------|--------|--------|--------|--------|--------|
 //! | default (rbio3.5, 4 levels, periodization, level-dep. soft), full | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
 //! | same, streams                                                  | 4 337  | 5 223  | 6 791  | 9 302  | 12 556 |
-//! | same, now                                                      | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
+//! | same, incremental                                              | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
+//! | same, now                                                      | 3 735  | 3 717  | 4 103  | 4 750  | 5 571  |
 //! | paper rule (bior3.5, 1 level, periodization, hard), full       | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
 //! | same, streams                                                  | 1 719  | 2 333  | 3 027  | 3 976  | 5 034  |
-//! | same, now                                                      | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
+//! | same, incremental                                              | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
+//! | same, now                                                      | 1 170  | 1 451  | 1 770  | 1 811  | 1 920  |
 //! | default but symmetric boundary, full                           | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
 //! | same, streams                                                  | 14 663 | 15 219 | 18 718 | 21 254 | 24 417 |
-//! | same, now                                                      | 8 022  | 8 392  | 9 655  | 11 385 | 13 599 |
+//! | same, incremental                                              | 8 022  | 8 392  | 9 655  | 11 385 | 13 599 |
+//! | same, now                                                      | 7 258  | 7 545  | 8 662  | 10 171 | 12 003 |
 //!
-//! The causal/hold form costs the same as the paper form (± 10 instructions). Simulated branch mispredictions
-//! per update (`--branch-sim=yes`), default configuration, τ = 64: 222 full, 103 streams, 89 now. What remains
-//! there (of ≈ 9 300): the forward transform ≈ 53 % (edge dot products 24 %, the rest the extension gather,
-//! the interior reads from the streams and the per-level set-up), the MAD medians ≈ 25 % (edge sorts, merge
-//! walks, the sorted-phase updates), the stream updates ≈ 11 %, the newest-sample form ≈ 5 %.
+//! The causal/hold form costs the same as the paper form (± 10 instructions). What remains in the default
+//! configuration at τ = 64 (of ≈ 5 570): the forward transform ≈ 47 % (the packed dot products ≈ 1 550, ring
+//! writes and per-level bookkeeping the rest), the MAD medians ≈ 30 % (per-level set-up, the edge sorts, the
+//! sorted-phase replacement), the newest-sample form ≈ 9 %, the thresholds and summary the rest.
 
 use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;

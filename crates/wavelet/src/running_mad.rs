@@ -1,12 +1,13 @@
 //! The MAD medians `median(|d_L|)` of a sliding window's detail bands, maintained incrementally.
 //!
 //! [`crate::SlidingDwt`] reads the interior detail coefficients of level L of window `s` from the stream at
-//! positions `s + c_L + 2^L k`, so window `s + 2^L` has the same interior coefficients shifted by one: the
-//! oldest leaves, one new enters, and only the few near the window's edges differ otherwise. Per level and
-//! per phase `s mod 2^L` this module keeps the interior values sorted (a remove and an insert by binary search
-//! and one shift per window) in window order as well (to know which leaves), sorts only the edge values of
-//! each window, and takes the median of the union by a merge walk to the middle rank: O(edges + n/2)
-//! comparisons per level instead of a selection over all n coefficients.
+//! positions `s + c_L + 2^L k` (and the periodised fast path keeps them per phase, `circular_dwt`), so window
+//! `s + 2^L` has the same interior coefficients shifted by one: the oldest leaves, one new enters, and only the
+//! few near the window's edges differ otherwise. Per level and per phase `s mod 2^L` this module keeps the
+//! interior values sorted (one replacement per window: a binary search and a shift of the values in between)
+//! in window order as well (to know which leaves), sorts only the edge values of each window (insertion sort:
+//! a handful), and finds the middle ranks of the union of the two sorted lists by bisection over the split
+//! (O(log edges) comparisons) instead of a selection over all n coefficients.
 //!
 //! Values are compared as the bit patterns of `|d|` (non-negative, so the integer order is
 //! `f64::total_cmp`'s, also for infinities and NaN) and the result is that of [`crate::median_abs`] bit for
