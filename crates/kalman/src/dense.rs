@@ -55,6 +55,12 @@ impl Buf {
         }
     }
 
+    /// A buffer with both capacities rounded up to a multiple of 4 ([`pad4`]): room for the padded column
+    /// operations of the sequential update (rows and columns n..pad4(n) kept zero).
+    pub(crate) fn new_padded(rows_max: usize, cols_max: usize) -> Self {
+        Self::new(pad4(rows_max.max(1)), pad4(cols_max.max(1)))
+    }
+
     pub(crate) fn new(rows_max: usize, cols_max: usize) -> Self {
         let stride = rows_max.max(1);
         Self { data: vec![0.0; stride * cols_max.max(1)], stride, cols_max: cols_max.max(1) }
@@ -121,13 +127,6 @@ impl Buf {
         &mut self.data[j * self.stride..j * self.stride + rows]
     }
 
-    /// Zeroes the leading `rows × cols` block.
-    pub(crate) fn zero(&mut self, rows: usize, cols: usize) {
-        for j in 0..cols {
-            self.col_mut(j, rows).fill(0.0);
-        }
-    }
-
     /// Copies the leading `rows × cols` block of `src` (any strides) into this buffer.
     pub(crate) fn copy_from(&mut self, src: MatRef<'_, f64>) {
         let (rows, cols) = (src.nrows(), src.ncols());
@@ -167,6 +166,12 @@ impl Buf {
         }
         Ok(())
     }
+}
+
+/// n rounded up to a multiple of 4 (the padded row count of the state-sized column operations).
+#[inline(always)]
+pub(crate) const fn pad4(n: usize) -> usize {
+    (n + 3) & !3
 }
 
 /// `dst = a · b` (or `dst += a · b` with `accumulate`), sequential.

@@ -64,15 +64,16 @@ use std::sync::OnceLock;
 
 use faer::MatRef;
 
-use crate::dense::{gemm, Buf};
+use crate::dense::{gemm, pad4, Buf};
 use crate::dynamics::Dynamics;
 use crate::error::{check_finite, KalmanError, Result};
 use crate::kernels::{
-    all_finite, axpy_add, axpy_sub, cholesky_lower_pair, dot, gemm_nt, inverse_diagonal, mirror_lower,
+    all_finite, axpy_add, axpy_sub, cholesky_lower, cholesky_lower_pair, dot, gemm_nt, inverse_diagonal, mirror_lower,
     right_solve_lower, right_solve_lower_transpose, solve_lower, solve_lower_transpose, sub_syrk_lower, Base,
 };
 use crate::measurement::MeasurementModel;
 use crate::resolve::{AmbiguityConfig, FixOutput, ResolveWorkspace};
+use crate::sequential::{update_sequential, SeqScratch};
 use crate::sparse::RowSparse;
 use crate::state::FilterState;
 use crate::stats::chi_square_quantile_upper;
@@ -185,15 +186,22 @@ pub struct UpdateOutput {
     m: usize,
     innovation: Vec<f64>,
     residuals: Vec<f64>,
+    /// Scratch of the Joseph-form path: S (lower), its Cholesky factor, L⁻¹ v.
     s: Buf,
-    /// Cholesky factor L of S (lower triangle), kept for the w-tests.
     l: Buf,
-    /// L⁻¹ v (S⁻¹ v = L⁻ᵀ of it, for the w-tests).
     z: Vec<f64>,
+    /// What the on-demand outputs are computed from: P⁻ (the buffer the update swapped out of the state;
+    /// leading `prior_n` × `prior_n` block), H by rows, R's lower triangle (column j rows j..=`r_last[j]`,
+    /// zero beyond) and its structure.
+    prior: Buf,
+    prior_n: usize,
+    h: RowSparse,
+    r: Buf,
+    r_last: Vec<usize>,
     /// w-tests, computed on first request after each update (they need diag(S⁻¹), O(m³/6), and the
     /// pipeline does not read them): the update itself stays allocation-free.
     w: OnceLock<Vec<f64>>,
-    /// S mirrored to full storage, on demand.
+    /// S = H P⁻ Hᵀ + R (full, exactly symmetric), on demand.
     s_full: OnceLock<Vec<f64>>,
     /// LOM statistic T = vᵀ S⁻¹ v / m (predicted-residual form).
     pub lom: f64,
@@ -206,13 +214,18 @@ pub struct UpdateOutput {
 }
 
 impl UpdateOutput {
-    fn new(m_max: usize) -> Self {
+    fn new(m_max: usize, n_max: usize) -> Self {
         Self {
             m: 0,
             innovation: vec![0.0; m_max],
             residuals: vec![0.0; m_max],
             l: Buf::new(m_max, m_max),
             z: vec![0.0; m_max],
+            prior: Buf::new_padded(n_max, n_max),
+            prior_n: 0,
+            h: RowSparse::new(m_max, n_max),
+            r: Buf::new(m_max, m_max),
+            r_last: vec![0; m_max],
             w: OnceLock::new(),
             s_full: OnceLock::new(),
             s: Buf::new(m_max, m_max),
@@ -250,38 +263,59 @@ impl UpdateOutput {
 
     /// w-test statistic per measurement, w_i = (S⁻¹v)_i / √((S⁻¹)_ii).
     ///
-    /// Computed from the kept Cholesky factor of S on the first call after an update (one allocation).
+    /// Computed on the first call after an update (S, its Cholesky factor and diag(S⁻¹); allocates).
     pub fn w_tests(&self) -> &[f64] {
         self.w.get_or_init(|| {
             let m = self.m;
-            let (l, ld) = (self.l.as_slice(), self.l.rows_max());
-            let mut sv = self.z[..m].to_vec();
-            solve_lower_transpose(l, ld, m, &mut sv);
+            let mut l = self.s_full().to_vec();
+            if cholesky_lower(&mut l, m, m, None).is_err() {
+                return vec![f64::NAN; m];
+            }
+            let mut sv = self.innovation[..m].to_vec();
+            solve_lower(&l, m, m, &mut sv);
+            solve_lower_transpose(&l, m, m, &mut sv);
             let mut t = vec![0.0; m * m];
             let mut d = vec![0.0; m];
-            inverse_diagonal(l, ld, m, &mut t, m, &mut d);
+            inverse_diagonal(&l, m, m, &mut t, m, &mut d);
             (0..m).map(|i| sv[i] / d[i].sqrt()).collect()
         })
     }
 
     /// Innovation covariance S = H P⁻ Hᵀ + R (m × m), exactly symmetric.
     ///
-    /// The update keeps its lower triangle; the full matrix is mirrored on the first call after an update
-    /// (one allocation).
+    /// Computed on the first call after an update from the kept P⁻, H and R (one allocation).
     pub fn innovation_covariance(&self) -> MatRef<'_, f64> {
-        let m = self.m;
-        let full = self.s_full.get_or_init(|| {
+        MatRef::from_column_major_slice(self.s_full(), self.m, self.m)
+    }
+
+    /// S (full, column-major m × m), computed once per update: U = P⁻ Hᵀ by rows of H, S_ri = R_ri + H_r U_i
+    /// for r ≥ i, mirrored.
+    fn s_full(&self) -> &[f64] {
+        self.s_full.get_or_init(|| {
+            let (m, n) = (self.m, self.prior_n);
+            let (pd, ldp) = (self.prior.as_slice(), self.prior.rows_max());
+            let mut u = vec![0.0; n * m];
+            for i in 0..m {
+                let (cols, vals) = self.h.row(i);
+                for (&c, &h) in cols.iter().zip(vals) {
+                    axpy_add(&mut u[i * n..(i + 1) * n], h, &pd[c * ldp..c * ldp + n]);
+                }
+            }
             let mut f = vec![0.0; m * m];
-            for j in 0..m {
-                for i in j..m {
-                    let v = self.s.get(i, j);
-                    f[i + j * m] = v;
-                    f[j + i * m] = v;
+            for i in 0..m {
+                for r in i..m {
+                    let (cols, vals) = self.h.row(r);
+                    let mut acc = 0.0;
+                    for (&c, &h) in cols.iter().zip(vals) {
+                        acc += h * u[i * n + c];
+                    }
+                    let rv = if r <= self.r_last[i] { self.r.get(r, i) } else { 0.0 };
+                    f[r + i * m] = rv + acc;
+                    f[i + r * m] = rv + acc;
                 }
             }
             f
-        });
-        MatRef::from_column_major_slice(full, m, m)
+        })
     }
 }
 
@@ -309,6 +343,8 @@ pub(crate) struct Workspace {
     kr: Buf,
     /// Prediction scratch.
     tmp: Buf,
+    /// The block-sequential update's scratch and R's block structure.
+    seq: SeqScratch,
 }
 
 impl Workspace {
@@ -317,15 +353,16 @@ impl Workspace {
             sp: RowSparse::new(m_max, n_max),
             rsym: Buf::new(m_max, m_max),
             lr: Buf::new(m_max, m_max),
-            u: Buf::new(n_max, m_max),
-            dx: vec![0.0; n_max],
-            pn: Buf::new(n_max, n_max),
+            u: Buf::new_padded(n_max, m_max),
+            dx: vec![0.0; pad4(n_max)],
+            pn: Buf::new_padded(n_max, n_max),
             pn_extent: 0,
-            k: Buf::new(n_max, m_max),
+            k: Buf::new_padded(n_max, m_max),
             a: Buf::new(n_max, n_max),
             b: Buf::new(n_max, n_max),
-            kr: Buf::new(n_max, m_max),
+            kr: Buf::new_padded(n_max, m_max),
             tmp: Buf::new(n_max, n_max),
+            seq: SeqScratch::new(m_max, n_max),
         }
     }
 }
@@ -355,8 +392,8 @@ impl KalmanFilter {
         }
         Ok(Self {
             ws: Workspace::new(n_max, m_max),
-            out: UpdateOutput::new(m_max),
-            hold_out: UpdateOutput::new(config.max_ambiguities.max(1)),
+            out: UpdateOutput::new(m_max, n_max),
+            hold_out: UpdateOutput::new(config.max_ambiguities.max(1), n_max),
             hold_meas: MeasurementModel::with_capacity(config.max_ambiguities.max(1), n_max),
             lom_crit,
             resolve: ResolveWorkspace::new(n_max, config.max_ambiguities.max(1), &config.ambiguity),
@@ -413,7 +450,7 @@ impl KalmanFilter {
                 got: state.n_dyn,
             });
         }
-        if state.x.len() != self.max_states() || state.p.rows_max() != self.max_states() {
+        if state.x.len() != self.max_states() || state.p.rows_max() != pad4(self.max_states()) {
             return Err(KalmanError::DimensionMismatch {
                 what: "state capacity vs filter capacity",
                 expected: self.max_states(),
@@ -616,26 +653,38 @@ pub(crate) fn update_impl(
         Design::Model(model) => model.fill_sparse(&mut ws.sp)?,
         Design::Dense(h) => ws.sp.build_from_dense(h)?,
     }
+    // R and its block structure: recorded by the model while it was filled, scanned from a dense R.
     let r_ext = match h {
-        Design::Model(model) => Some(model.r_data()),
+        Design::Model(model) => {
+            ws.seq.r_last[..m].copy_from_slice(model.r_last());
+            Some(model.r_data())
+        }
         Design::Dense(_) => {
             ws.rsym.copy_from(r);
+            for j in 0..m {
+                let c = ws.rsym.col(j, m);
+                ws.seq.r_last[j] = (j..m).rev().find(|&a| c[a] != 0.0).unwrap_or(j);
+            }
             None
         }
     };
+    ws.seq.set_blocks(m);
     let (r_data, ldr) = r_ext.unwrap_or((ws.rsym.as_slice(), ws.rsym.rows_max()));
-    // Only the lower triangle of R is used: it must be finite. One pass over the whole block of columns
-    // first (the common case, all finite), the lower triangle column by column only if that fails.
-    if m > 0 && !all_finite(&r_data[..(m - 1) * ldr + m]) {
-        for j in 0..m {
-            let c = &r_data[j * ldr + j..j * ldr + m];
-            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+    // Only the lower triangle of R is used, and it is zero outside the blocks: it must be finite there
+    // (first offender in column order reported).
+    for &(s, e) in &ws.seq.blocks {
+        for j in s..e {
+            let c = &r_data[j * ldr + j..j * ldr + e];
+            if !all_finite(c) {
+                let i = c.iter().position(|v| !v.is_finite()).unwrap_or(0);
                 return Err(KalmanError::NonFinite { what: "R", index: (j + i) * m + j });
             }
         }
     }
     out.m = m;
     out.innovation[..m].copy_from_slice(v);
+    let _ = out.s_full.take();
+    let _ = out.w.take();
     if m == 0 {
         out.lom = 0.0;
         out.lom_critical = f64::NAN;
@@ -643,7 +692,21 @@ pub(crate) fn update_impl(
         out.innovation_norm2 = 0.0;
         return Ok(());
     }
-    let norm2 = numeric(ws, out, &state.p, n, v, r_ext, form)?;
+    let norm2 = match form {
+        CovarianceUpdate::Cholesky => {
+            let Workspace { sp, pn, u, dx, seq, .. } = ws;
+            let norm2 = numeric_sequential(seq, sp, &state.p, pn, u, dx, n, v, (r_data, ldr))?;
+            // Post-fit residuals ê = v − H Δx.
+            let res = &mut out.residuals[..m];
+            res.copy_from_slice(v);
+            sp.sub_mul_vec(&dx[..n], res);
+            norm2
+        }
+        CovarianceUpdate::Joseph => {
+            ws.sp.finish();
+            numeric(ws, out, &state.p, n, v, r_ext, form)?
+        }
+    };
     out.innovation_norm2 = norm2;
     out.lom = norm2 / m as f64;
     out.lom_dof = m;
@@ -651,13 +714,27 @@ pub(crate) fn update_impl(
         Some(&c) => c,
         None => chi_square_quantile_upper(alpha, m as u32) / m as f64,
     };
+    // Keep H and R for the on-demand outputs (R: column j rows j..=r_last[j], the rest is zero).
+    out.h.copy_rows_from(&ws.sp);
+    {
+        let (r_data, ldr) = r_ext.unwrap_or((ws.rsym.as_slice(), ws.rsym.rows_max()));
+        let ldo = out.r.rows_max();
+        let od = out.r.as_mut_slice();
+        for j in 0..m {
+            let last = ws.seq.r_last[j];
+            out.r_last[j] = last;
+            for a in j..=last {
+                od[a + j * ldo] = r_data[a + j * ldr];
+            }
+        }
+    }
 
     // Commit.
     for (xi, d) in state.x[..n].iter_mut().zip(&ws.dx[..n]) {
         *xi += d;
     }
     // P ← P⁺ by swapping the buffers (same capacity). The state's P must stay zero outside n × n: clear
-    // whatever an earlier, larger state left in `pn` there; the old P handed to `pn` is zero outside n × n.
+    // whatever an earlier, larger matrix left in `pn` there; the old P handed to `pn` is zero outside n × n.
     if ws.pn_extent > n {
         let (e, ld) = (ws.pn_extent, ws.pn.rows_max());
         let pd = ws.pn.as_mut_slice();
@@ -667,9 +744,66 @@ pub(crate) fn update_impl(
         }
     }
     core::mem::swap(&mut state.p, &mut ws.pn);
-    ws.pn_extent = n;
+    // P⁻, now in `pn`, moves on to the output (for its on-demand S); `pn` takes the output's previous P⁻.
+    core::mem::swap(&mut ws.pn, &mut out.prior);
+    ws.pn_extent = out.prior_n;
+    out.prior_n = n;
     state.updates += 1;
     Ok(())
+}
+
+/// [`update_sequential`] (AVX2 instantiation when the CPU has it, same results as the baseline one: see
+/// [`crate::kernels`]) followed by the checks of P⁺ and Δx; returns vᵀ S⁻¹ v.
+#[allow(clippy::too_many_arguments)]
+fn numeric_sequential(
+    seq: &mut SeqScratch,
+    sp: &RowSparse,
+    p: &Buf,
+    pn: &mut Buf,
+    u: &mut Buf,
+    dx: &mut [f64],
+    n: usize,
+    v: &[f64],
+    r: (&[f64], usize),
+) -> Result<f64> {
+    #[cfg(target_arch = "x86_64")]
+    let norm2 = if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of `sequential_avx2`.
+        unsafe { sequential_avx2(seq, sp, p, pn, u, dx, n, v, r)? }
+    } else {
+        update_sequential(seq, sp, p, pn, u, dx, n, v, r)?
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let norm2 = update_sequential(seq, sp, p, pn, u, dx, n, v, r)?;
+    pn.check_finite("updated covariance", n, n)?;
+    check_finite("state correction", &dx[..n])?;
+    for i in 0..n {
+        if !(pn.get(i, i) > 0.0) {
+            return Err(KalmanError::NotPositiveDefinite {
+                matrix: "updated covariance P⁺ (diagonal)",
+                pivot: i,
+                dim: n,
+            });
+        }
+    }
+    Ok(norm2)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn sequential_avx2(
+    seq: &mut SeqScratch,
+    sp: &RowSparse,
+    p: &Buf,
+    pn: &mut Buf,
+    u: &mut Buf,
+    dx: &mut [f64],
+    n: usize,
+    v: &[f64],
+    r: (&[f64], usize),
+) -> Result<f64> {
+    update_sequential(seq, sp, p, pn, u, dx, n, v, r)
 }
 
 /// The numerical part of the update, AVX2 instantiation when the CPU has it (bit-identical to the baseline
@@ -718,10 +852,7 @@ fn numeric_inline(
 ) -> Result<f64> {
     let m = v.len();
     let Workspace { sp, rsym, lr, u, dx, pn, k, a, b, kr, .. } = ws;
-    let UpdateOutput { s: s_out, l, z, residuals, w: w_lazy, s_full, .. } = out;
-    // The lazily computed outputs belong to the previous update.
-    let _ = s_full.take();
-    let _ = w_lazy.take();
+    let UpdateOutput { s: s_out, l, z, residuals, .. } = out;
     let ldm = l.rows_max();
     // R: the model's buffer, or the copy in `rsym`.
     let (rd, ldr) = match r_ext {

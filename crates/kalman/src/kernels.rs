@@ -21,19 +21,100 @@
 // Register-block code indexes fixed-size arrays by position on purpose.
 #![allow(clippy::needless_range_loop)]
 
-/// x ← x − a·y (elementwise; vectorises bit-exactly).
+/// x ← x − a·y (elementwise, so bit-exact whatever the vector width). Written as straight-line 4-wide
+/// chunks on raw pointers (plus a scalar tail): LLVM's loop vectoriser, which at these lengths (n ≈ 5…20)
+/// spends ~200 instructions per call on runtime alias checks, leaves such a loop alone, and the chunk body
+/// becomes one vector operation (SLP).
 #[inline(always)]
 pub(crate) fn axpy_sub(x: &mut [f64], a: f64, y: &[f64]) {
-    for (xi, yi) in x.iter_mut().zip(y) {
-        *xi -= a * yi;
+    let n = x.len().min(y.len());
+    let (xp, yp) = (x.as_mut_ptr(), y.as_ptr());
+    let mut i = 0;
+    // SAFETY: every index is < n ≤ both lengths; x and y are distinct borrows (no overlap).
+    unsafe {
+        while i + 4 <= n {
+            let (x0, x1, x2, x3) = (*xp.add(i), *xp.add(i + 1), *xp.add(i + 2), *xp.add(i + 3));
+            let (y0, y1, y2, y3) = (*yp.add(i), *yp.add(i + 1), *yp.add(i + 2), *yp.add(i + 3));
+            *xp.add(i) = x0 - a * y0;
+            *xp.add(i + 1) = x1 - a * y1;
+            *xp.add(i + 2) = x2 - a * y2;
+            *xp.add(i + 3) = x3 - a * y3;
+            i += 4;
+        }
+        while i < n {
+            *xp.add(i) -= a * *yp.add(i);
+            i += 1;
+        }
     }
 }
 
-/// x ← x + a·y (elementwise; vectorises bit-exactly).
+/// x ← x + a·y (elementwise; as [`axpy_sub`]).
 #[inline(always)]
 pub(crate) fn axpy_add(x: &mut [f64], a: f64, y: &[f64]) {
-    for (xi, yi) in x.iter_mut().zip(y) {
-        *xi += a * yi;
+    let n = x.len().min(y.len());
+    let (xp, yp) = (x.as_mut_ptr(), y.as_ptr());
+    let mut i = 0;
+    // SAFETY: as in `axpy_sub`.
+    unsafe {
+        while i + 4 <= n {
+            let (x0, x1, x2, x3) = (*xp.add(i), *xp.add(i + 1), *xp.add(i + 2), *xp.add(i + 3));
+            let (y0, y1, y2, y3) = (*yp.add(i), *yp.add(i + 1), *yp.add(i + 2), *yp.add(i + 3));
+            *xp.add(i) = x0 + a * y0;
+            *xp.add(i + 1) = x1 + a * y1;
+            *xp.add(i + 2) = x2 + a * y2;
+            *xp.add(i + 3) = x3 + a * y3;
+            i += 4;
+        }
+        while i < n {
+            *xp.add(i) += a * *yp.add(i);
+            i += 1;
+        }
+    }
+}
+
+/// x ← a·y (elementwise; as [`axpy_sub`]).
+#[inline(always)]
+pub(crate) fn scale_copy(x: &mut [f64], a: f64, y: &[f64]) {
+    let n = x.len().min(y.len());
+    let (xp, yp) = (x.as_mut_ptr(), y.as_ptr());
+    let mut i = 0;
+    // SAFETY: as in `axpy_sub`.
+    unsafe {
+        while i + 4 <= n {
+            let (y0, y1, y2, y3) = (*yp.add(i), *yp.add(i + 1), *yp.add(i + 2), *yp.add(i + 3));
+            *xp.add(i) = a * y0;
+            *xp.add(i + 1) = a * y1;
+            *xp.add(i + 2) = a * y2;
+            *xp.add(i + 3) = a * y3;
+            i += 4;
+        }
+        while i < n {
+            *xp.add(i) = a * *yp.add(i);
+            i += 1;
+        }
+    }
+}
+
+/// x ← a·x (elementwise; as [`axpy_sub`]).
+#[inline(always)]
+pub(crate) fn scale(x: &mut [f64], a: f64) {
+    let n = x.len();
+    let xp = x.as_mut_ptr();
+    let mut i = 0;
+    // SAFETY: every index is < n.
+    unsafe {
+        while i + 4 <= n {
+            let (x0, x1, x2, x3) = (*xp.add(i), *xp.add(i + 1), *xp.add(i + 2), *xp.add(i + 3));
+            *xp.add(i) = a * x0;
+            *xp.add(i + 1) = a * x1;
+            *xp.add(i + 2) = a * x2;
+            *xp.add(i + 3) = a * x3;
+            i += 4;
+        }
+        while i < n {
+            *xp.add(i) *= a;
+            i += 1;
+        }
     }
 }
 
@@ -445,6 +526,106 @@ pub(crate) fn sub_syrk_lower(
         let w = NB.min(n - cb);
         gemm_nt(d, ldd, (cb, cb), y, ldy, cb, y, (1, ldy), cb, (n - cb, w), 0..m, -1.0, Base::From(p, ldp, (cb, cb)));
         cb += w;
+    }
+}
+
+/// Cholesky factorisation A = L Lᵀ of one small matrix (see [`cholesky_small_pair`]), column j of n: column j
+/// loses Σ_{k<j} L_jk L[j.., k] (axpys over contiguous columns, zero multipliers skipped) and is scaled by
+/// 1/√d, computed as √d · (1/d). With `src = Some((c, ldc))` A is read from the lower triangle of C. Returns
+/// `Err(j)` if the pivot is not > 0 or not finite.
+/// One factorisation for [`cholesky_small_pair`]: (matrix, stride, source as in [`cholesky_lower`]).
+pub(crate) type SmallJob<'a> = (&'a mut [f64], usize, Option<(&'a [f64], usize)>);
+
+/// Two independent Cholesky factorisations A = L Lᵀ of the same (small) size in place, lower triangle,
+/// column by column in turn (their square-root/division chains overlap), for the blocks of the sequential
+/// update (n ≲ 16), where the panel machinery of [`cholesky_lower`] costs more than the arithmetic. Results
+/// as for two separate factorisations; the first pivot that is not > 0 or not finite stops one (`Err(j)`).
+#[inline(always)]
+pub(crate) fn cholesky_small_pair(
+    (a, lda, srca): SmallJob<'_>,
+    (b, ldb, srcb): SmallJob<'_>,
+    n: usize,
+) -> (Result<(), usize>, Result<(), usize>) {
+    let (mut ra, mut rb) = (Ok(()), Ok(()));
+    for j in 0..n {
+        if ra.is_ok() {
+            ra = cholesky_small_column(a, lda, n, srca, j);
+        }
+        if rb.is_ok() {
+            rb = cholesky_small_column(b, ldb, n, srcb, j);
+        }
+    }
+    (ra, rb)
+}
+
+#[inline(always)]
+fn cholesky_small_column(
+    a: &mut [f64],
+    ld: usize,
+    n: usize,
+    src: Option<(&[f64], usize)>,
+    j: usize,
+) -> Result<(), usize> {
+    let (done, rest) = a.split_at_mut(j * ld);
+    let colj = &mut rest[j..n];
+    if let Some((c, ldc)) = src {
+        colj.copy_from_slice(&c[j * ldc + j..j * ldc + n]);
+    }
+    for k in 0..j {
+        let ljk = done[k * ld + j];
+        if ljk != 0.0 {
+            axpy_sub(colj, ljk, &done[k * ld + j..k * ld + n]);
+        }
+    }
+    let d = colj[0];
+    if !(d > 0.0) || !d.is_finite() {
+        return Err(j);
+    }
+    let (sq, rd) = (d.sqrt(), 1.0 / d);
+    colj[0] = sq;
+    scale(&mut colj[1..], sq * rd);
+    Ok(())
+}
+
+/// Lower triangle of D ← D − Y Yᵀ in place (D: n4 × n4, stride `ldd`; Y: n4 × r, stride `ldy`) in 4 × 4
+/// register blocks, k ascending, for n4 a multiple of 4: the caller pads n to n4 with rows (of D and Y)
+/// that are zero, and stay zero (0 − Σ 0·y). Entries above the diagonal inside the diagonal 4 × 4 blocks
+/// are written too. Panics if n4 is not a multiple of 4 or a block would fall outside a slice.
+#[inline(always)]
+pub(crate) fn syrk4_sub_lower(d: &mut [f64], ldd: usize, y: &[f64], ldy: usize, n4: usize, r: usize) {
+    if n4 == 0 || r == 0 {
+        return;
+    }
+    assert!(n4 & 3 == 0 && (n4 - 1) * (ldd + 1) < d.len() && (n4 - 1) + (r - 1) * ldy < y.len());
+    let (dp, yp) = (d.as_mut_ptr(), y.as_ptr());
+    let mut jb = 0;
+    while jb < n4 {
+        let mut ib = jb;
+        while ib < n4 {
+            let mut acc = [[0.0f64; 4]; 4];
+            for k in 0..r {
+                let mut yi = [0.0f64; 4];
+                for (s, v) in yi.iter_mut().enumerate() {
+                    // SAFETY: ib + s < n4 and k < r (asserted bound above).
+                    *v = unsafe { *yp.add(ib + s + k * ldy) };
+                }
+                for (t, at) in acc.iter_mut().enumerate() {
+                    // SAFETY: jb + t < n4, k < r.
+                    let yj = unsafe { *yp.add(jb + t + k * ldy) };
+                    for s in 0..4 {
+                        at[s] += yi[s] * yj;
+                    }
+                }
+            }
+            for (t, at) in acc.iter().enumerate() {
+                for (s, &a) in at.iter().enumerate() {
+                    // SAFETY: ib + s, jb + t < n4 (asserted bound above).
+                    unsafe { *dp.add(ib + s + (jb + t) * ldd) -= a };
+                }
+            }
+            ib += 4;
+        }
+        jb += 4;
     }
 }
 

@@ -20,6 +20,8 @@
 //!
 //! All buffers are preallocated for `n_max`; [`Lambda::solve`] does not allocate.
 
+use std::sync::OnceLock;
+
 use faer::MatRef;
 
 use crate::dense::Buf;
@@ -59,8 +61,14 @@ pub struct Lambda {
     max_iterations: usize,
     l: Buf,
     d: Vec<f64>,
+    /// Z and W = Z⁻ᵀ by physical columns: logical column j is physical column `zcol[j]` (a neighbour
+    /// permutation swaps the two indices, the same for both, instead of the columns).
     z: Buf,
     w: Buf,
+    zcol: Vec<usize>,
+    /// Z and Z⁻ᵀ in logical order, formed on request after a solve.
+    z_out: OnceLock<Vec<f64>>,
+    w_out: OnceLock<Vec<f64>>,
     zhat: Vec<f64>,
     /// Search: S row-major (row k holds the partial sums of level k), and L row-major (row k = L[k, ..k]).
     s: Vec<f64>,
@@ -84,6 +92,9 @@ impl Lambda {
             d: vec![0.0; n],
             z: Buf::new(n, n),
             w: Buf::new(n, n),
+            zcol: (0..n).collect(),
+            z_out: OnceLock::new(),
+            w_out: OnceLock::new(),
             zhat: vec![0.0; n],
             s: vec![0.0; n * n],
             lrow: vec![0.0; n * n],
@@ -151,13 +162,31 @@ impl Lambda {
     }
 
     /// The decorrelating transformation Z (n × n, integer, |det Z| = 1) of the last solve: ẑ = Zᵀ â.
+    /// Formed on the first call after a solve (one allocation).
     pub fn z_matrix(&self) -> MatRef<'_, f64> {
-        self.z.view(self.n, self.n)
+        let n = self.n;
+        let z = self.z_out.get_or_init(|| {
+            let mut out = vec![0.0; n * n];
+            for j in 0..n {
+                out[j * n..(j + 1) * n].copy_from_slice(self.z.col(self.zcol[j], n));
+            }
+            out
+        });
+        MatRef::from_column_major_slice(z, n, n)
     }
 
-    /// Z⁻ᵀ (n × n, integer) of the last solve: â = Z⁻ᵀ ẑ.
+    /// Z⁻ᵀ (n × n, integer) of the last solve: â = Z⁻ᵀ ẑ. Formed on the first call after a solve (one
+    /// allocation).
     pub fn z_inverse_transpose(&self) -> MatRef<'_, f64> {
-        self.w.view(self.n, self.n)
+        let n = self.n;
+        let w = self.w_out.get_or_init(|| {
+            let mut out = vec![0.0; n * n];
+            for j in 0..n {
+                out[j * n..(j + 1) * n].copy_from_slice(self.w.col(self.zcol[j], n));
+            }
+            out
+        });
+        MatRef::from_column_major_slice(w, n, n)
     }
 
     /// Decorrelated float ambiguities ẑ = Zᵀ â.
@@ -195,20 +224,23 @@ impl Lambda {
     #[inline(always)]
     fn run_inline(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
         let n = self.n;
+        let _ = self.z_out.take();
+        let _ = self.w_out.take();
         ltdl(q, &mut self.l, &mut self.d, &mut self.s)?;
         self.reduction();
         // ẑ = Zᵀ â.
         for j in 0..n {
-            self.zhat[j] = self.z.col(j, n).iter().zip(a_hat).map(|(z, a)| z * a).sum();
+            self.zhat[j] = self.z.col(self.zcol[j], n).iter().zip(a_hat).map(|(z, a)| z * a).sum();
         }
         let (norms, iterations) = self.search()?;
-        // ǎ = Z⁻ᵀ ž.
+        // ǎ = Z⁻ᵀ ž (logical column k of W is physical column zcol[k]).
         let ldw = self.w.rows_max();
         let wd = self.w.as_slice();
+        let zcol = &self.zcol[..n];
         for c in 0..2 {
             for i in 0..n {
                 let cand = self.cand.col(c, n);
-                let v: f64 = (0..n).map(|k| wd[i + k * ldw] * cand[k]).sum();
+                let v: f64 = (0..n).map(|k| wd[i + zcol[k] * ldw] * cand[k]).sum();
                 self.fixed.set(i, c, v.round());
             }
         }
@@ -222,13 +254,14 @@ impl Lambda {
         let mu = (self.l.get(i, j) + 0.5).floor();
         if mu != 0.0 {
             // Column operations (the same arithmetic as element by element): L_j −= μ L_i (rows i..n),
-            // Z_j −= μ Z_i, W_i += μ W_j.
+            // Z_j −= μ Z_i, W_i += μ W_j (Z and W on their physical columns).
             // SAFETY: i, j < n ≤ the row and column capacity of L, Z and W (checked in `reduction`), and the
-            // two columns of each pair are distinct (i ≠ j).
+            // two columns of each pair are distinct (i ≠ j, so zcol[i] ≠ zcol[j]).
+            let (zi, zj) = (self.zcol[i], self.zcol[j]);
             unsafe {
                 col_axpy(&mut self.l, j, i, i..n, -mu);
-                col_axpy(&mut self.z, j, i, 0..n, -mu);
-                col_axpy(&mut self.w, i, j, 0..n, mu);
+                col_axpy(&mut self.z, zj, zi, 0..n, -mu);
+                col_axpy(&mut self.w, zi, zj, 0..n, mu);
             }
         }
     }
@@ -258,9 +291,8 @@ impl Lambda {
         unsafe {
             *lp.add(at(j + 1, j)) = lam;
             col_swap(&mut self.l, j, j + 1, j + 2..n);
-            col_swap(&mut self.z, j, j + 1, 0..n);
-            col_swap(&mut self.w, j, j + 1, 0..n);
         }
+        self.zcol.swap(j, j + 1);
     }
 
     /// Decorrelation (reduction) in the MLAMBDA form (Chang, Yang & Zhou 2005, §3): before each swap test
@@ -274,11 +306,19 @@ impl Lambda {
         for b in [&self.l, &self.z, &self.w] {
             assert!(n <= b.rows_max() && n <= b.cols_max(), "reduction: capacity");
         }
-        self.z.zero(n, n);
-        self.w.zero(n, n);
-        for i in 0..n {
-            self.z.set(i, i, 1.0);
-            self.w.set(i, i, 1.0);
+        for b in [&mut self.z, &mut self.w] {
+            let ld = b.rows_max();
+            let bd = b.as_mut_slice();
+            for j in 0..n {
+                let c = &mut bd[j * ld..j * ld + n];
+                for v in c.iter_mut() {
+                    *v = 0.0;
+                }
+                c[j] = 1.0;
+            }
+        }
+        for (j, c) in self.zcol[..n].iter_mut().enumerate() {
+            *c = j;
         }
         if n < 2 {
             return;
@@ -407,7 +447,9 @@ impl Lambda {
     }
 }
 
-/// Column `dst` += a · column `src` of `m`, rows `rows` (a plain loop: vectorised, bit-exact).
+/// Column `dst` += a · column `src` of `m`, rows `rows` (elementwise `u += a * v`, bit-exact; through
+/// [`crate::kernels::axpy_add`]'s straight-line chunks, which at these lengths avoid the vectoriser's
+/// runtime alias checks).
 ///
 /// # Safety
 /// `dst`, `src` < the column capacity, `rows.end` ≤ the row capacity of `m`, and `dst ≠ src`.
@@ -422,9 +464,7 @@ unsafe fn col_axpy(m: &mut Buf, dst: usize, src: usize, rows: core::ops::Range<u
             core::slice::from_raw_parts(p.add(src * ld + rows.start), len),
         )
     };
-    for (u, v) in x.iter_mut().zip(y) {
-        *u += a * v;
-    }
+    crate::kernels::axpy_add(x, a, y);
 }
 
 /// Swaps rows `rows` of columns `c1` and `c2` of `m`.
@@ -436,14 +476,10 @@ unsafe fn col_swap(m: &mut Buf, c1: usize, c2: usize, rows: core::ops::Range<usi
     let ld = m.rows_max();
     let p = m.as_mut_slice().as_mut_ptr();
     let len = rows.end.saturating_sub(rows.start);
-    let (x, y) = unsafe {
-        (
-            core::slice::from_raw_parts_mut(p.add(c1 * ld + rows.start), len),
-            core::slice::from_raw_parts_mut(p.add(c2 * ld + rows.start), len),
-        )
-    };
-    for (u, v) in x.iter_mut().zip(y.iter_mut()) {
-        core::mem::swap(u, v);
+    let (x, y) = unsafe { (p.add(c1 * ld + rows.start), p.add(c2 * ld + rows.start)) };
+    for r in 0..len {
+        // SAFETY: r < len, within both columns (caller's contract).
+        unsafe { core::ptr::swap(x.add(r), y.add(r)) };
     }
 }
 

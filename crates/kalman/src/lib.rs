@@ -15,6 +15,7 @@
 //! | [`resolve`] | DD ambiguities from SD states, ratio test, partial fixing, fixed solution, fix-and-hold |
 //! | [`stats`] | χ² quantile, regularised gamma, normal distribution, erf |
 //! | [`error`] | [`KalmanError`] |
+//! | `sequential` (private) | the default update, block by block of R (rank-t form for blocks touching few columns) |
 //! | `sparse` (private) | H by rows of nonzeros, its dense position block and ambiguity pairs |
 //! | `kernels` (private) | hand-written small dense kernels (blocked product, Cholesky, triangular solves) |
 //! | `dense` (private) | preallocated column-major buffers |
@@ -75,6 +76,7 @@ mod kernels;
 pub mod lambda;
 pub mod measurement;
 pub mod resolve;
+mod sequential;
 mod sparse;
 pub mod state;
 pub mod stats;

@@ -62,6 +62,11 @@ pub struct MeasurementModel {
     row_nnz: Vec<u8>,
     /// Per row: the recorded columns (ascending), `ROW_PATTERN_MAX` slots per row.
     row_cols: Vec<u32>,
+    /// Per column j of R: the last row (≥ j) that may hold a nonzero of the lower triangle, i.e. every
+    /// nonzero R[a, j] with a ≥ j has a ≤ `r_last[j]` (j itself when the column is diagonal). Conservative
+    /// (a value overwritten by zero stays counted). It gives R's block-diagonal structure
+    /// ([`Self::r_blocks`]), what `begin` must clear, and where the update checks R.
+    r_last: Vec<usize>,
 }
 
 impl MeasurementModel {
@@ -75,6 +80,7 @@ impl MeasurementModel {
             r: Buf::new(max_measurements, max_measurements),
             row_nnz: vec![0; max_measurements.max(1)],
             row_cols: vec![0; max_measurements.max(1) * ROW_PATTERN_MAX],
+            r_last: (0..max_measurements.max(1)).collect(),
         }
     }
 
@@ -88,13 +94,20 @@ impl MeasurementModel {
                 requested: n_states,
             });
         }
-        // R is zero outside its leading m × m block (so a new row and column start at zero): clear the block
-        // of the last epoch, column by column.
-        // (One contiguous fill over the block's columns: the rows beyond m_old in them are zero already.)
+        // R is zero outside the diagonal blocks of the last epoch's structure (so a new row and column start
+        // at zero): clear those blocks only, column by column (for the DD model: 4 blocks of ≈ 7 × 7 instead
+        // of the whole m × m block, let alone the buffer's columns).
         let rs = self.r.rows_max();
         let m_old = self.m;
-        if m_old > 0 {
-            self.r.as_mut_slice()[..(m_old - 1) * rs + m_old].fill(0.0);
+        let rd = self.r.as_mut_slice();
+        let mut s = 0;
+        while s < m_old {
+            let e = block_end(&self.r_last[..m_old], s);
+            for j in s..=e {
+                rd[j * rs + s..j * rs + e + 1].iter_mut().for_each(|v| *v = 0.0);
+                self.r_last[j] = j;
+            }
+            s = e + 1;
         }
         self.m = 0;
         self.n = n_states;
@@ -210,6 +223,11 @@ impl MeasurementModel {
         self.check_index("R column", j, self.m)?;
         self.r.set(i, j, value);
         self.r.set(j, i, value);
+        // NaN counts as nonzero (NaN != 0 is true): the update's finiteness check then sees it.
+        if value != 0.0 {
+            let (a, b) = (i.max(j), i.min(j));
+            self.r_last[b] = self.r_last[b].max(a);
+        }
         Ok(())
     }
 
@@ -220,11 +238,17 @@ impl MeasurementModel {
         let rs = self.r.rows_max();
         let rd = self.r.as_mut_slice();
         for b in 0..m {
+            let mut last = b;
             for a in b..m {
                 let v = cov(a, b);
                 rd[a + b * rs] = v;
                 rd[b + a * rs] = v;
+                // NaN counts as nonzero (NaN != 0 is true): the update's finiteness check then sees it.
+                if v != 0.0 {
+                    last = a;
+                }
             }
+            self.r_last[b] = last;
         }
     }
 
@@ -257,9 +281,17 @@ impl MeasurementModel {
         self.r.view(self.m, self.m)
     }
 
-    /// Mutable R (m × m).
+    /// Mutable R (m × m). Any entry may change through the view: R's recorded structure becomes dense.
     pub fn r_mut(&mut self) -> MatMut<'_, f64> {
+        let m = self.m;
+        self.r_last[..m].fill(m.saturating_sub(1));
         self.r.view_mut(self.m, self.m)
+    }
+
+    /// The block-diagonal structure of R recorded while it was filled: for every column j < m the last row
+    /// that may hold a nonzero (≥ j); see [`block_end`].
+    pub(crate) fn r_last(&self) -> &[usize] {
+        &self.r_last[..self.m]
     }
 
     /// Records column `col` of row `row` as possibly nonzero (kept ascending; the row turns dense when full).
@@ -317,7 +349,6 @@ impl MeasurementModel {
                 sp.push_row_at(n, self.h.as_slice(), self.h.rows_max(), i, cols)?;
             }
         }
-        sp.finish();
         Ok(())
     }
 
@@ -328,4 +359,18 @@ impl MeasurementModel {
             Err(KalmanError::DimensionMismatch { what, expected: len, got: i })
         }
     }
+}
+
+/// End (inclusive) of the diagonal block of a symmetric matrix that starts at row/column `s`, given per column
+/// j the last row `last[j]` ≥ j of its lower-triangle nonzeros: the smallest e ≥ s with `last[j]` ≤ e for
+/// every j in s..=e. Consecutive blocks partition the matrix; it is zero outside them.
+#[inline]
+pub(crate) fn block_end(last: &[usize], s: usize) -> usize {
+    let mut e = last[s];
+    let mut j = s + 1;
+    while j <= e {
+        e = e.max(last[j]);
+        j += 1;
+    }
+    e.min(last.len() - 1)
 }

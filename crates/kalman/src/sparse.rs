@@ -66,6 +66,22 @@ impl RowSparse {
         self.pairs.then_some((&self.pair_rows[..], &self.pair_col[..], &self.pair_val[..]))
     }
 
+    /// Number of rows m.
+    #[inline]
+    pub(crate) fn rows(&self) -> usize {
+        self.m
+    }
+
+    /// Copies the rows of `src` (the used part only; capacities must suffice, as for two of the same shape).
+    pub(crate) fn copy_rows_from(&mut self, src: &RowSparse) {
+        let m = src.m;
+        let nnz = src.ptr[m];
+        self.m = m;
+        self.ptr[..=m].copy_from_slice(&src.ptr[..=m]);
+        self.col[..nnz].copy_from_slice(&src.col[..nnz]);
+        self.val[..nnz].copy_from_slice(&src.val[..nnz]);
+    }
+
     /// Number of leading dense columns nd.
     #[inline]
     pub(crate) fn dense_cols(&self) -> usize {
@@ -85,7 +101,8 @@ impl RowSparse {
         (&self.col[a..b], &self.val[a..b])
     }
 
-    /// Chooses nd and fills the dense block, the row splits and the pairs (after the rows are built).
+    /// Chooses nd and fills the dense block, the row splits and the pairs (after the rows are built; needed by
+    /// [`Self::dense`], [`Self::sparse_row`] and [`Self::pairs`] only, i.e. by the Joseph-form update).
     pub(crate) fn finish(&mut self) {
         let m = self.m;
         let ld = self.ptr.len() - 2;
@@ -180,7 +197,6 @@ impl RowSparse {
                 Ok(())
             })?;
         }
-        self.finish();
         Ok(())
     }
 

@@ -86,7 +86,7 @@ impl FilterState {
             n_dyn,
             n: n_dyn,
             x: vec![0.0; n_max],
-            p: Buf::new(n_max, n_max),
+            p: Buf::new_padded(n_max, n_max),
             keys: Vec::with_capacity(max_ambiguities),
             updates: 0,
         }
@@ -216,6 +216,41 @@ impl FilterState {
         self.x[i] = value_cycles;
         self.isolate(i, variance_cycles2);
         Ok(i)
+    }
+
+    /// Replaces the estimate and its covariance (current dimension n = [`Self::dim`]): x of length n, P of
+    /// n × n, whose lower triangle is read and mirrored (P stays exactly symmetric). Positive definiteness is
+    /// the caller's to guarantee (an update on an indefinite P fails with
+    /// [`KalmanError::NotPositiveDefinite`]). For restoring a saved estimate or setting up a problem.
+    pub fn set_estimate(&mut self, x: &[f64], p: MatRef<'_, f64>) -> Result<()> {
+        let n = self.n;
+        if x.len() != n {
+            return Err(KalmanError::DimensionMismatch { what: "set_estimate x length", expected: n, got: x.len() });
+        }
+        if p.nrows() != n || p.ncols() != n {
+            return Err(KalmanError::DimensionMismatch {
+                what: "set_estimate P size",
+                expected: n,
+                got: if p.nrows() != n { p.nrows() } else { p.ncols() },
+            });
+        }
+        check_finite("set_estimate x", x)?;
+        for j in 0..n {
+            for i in j..n {
+                if !p[(i, j)].is_finite() {
+                    return Err(KalmanError::NonFinite { what: "set_estimate P", index: i * n + j });
+                }
+            }
+        }
+        self.x[..n].copy_from_slice(x);
+        for j in 0..n {
+            for i in j..n {
+                let v = p[(i, j)];
+                self.p.set(i, j, v);
+                self.p.set(j, i, v);
+            }
+        }
+        Ok(())
     }
 
     /// Re-initialises an ambiguity (after a cycle slip): new value and variance, correlations cleared.
