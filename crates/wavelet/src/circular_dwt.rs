@@ -33,7 +33,7 @@
 //! Levels deeper than J (odd input lengths, which periodisation extends by the last sample) are recomputed
 //! whole, from a gathered extension.
 
-use crate::dwt::{dot_reversed, support};
+use crate::dwt::support;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
 
@@ -392,11 +392,13 @@ fn band<const T: usize>(
     }
 }
 
-/// `Σ_t h[t] · w[T − 1 − t]` for `w = src[first + 2k ..][..T]`, each output k of `0..n` (contiguous `src`).
+/// `Σ_t h[t] · w[T − 1 − t]` (t ascending from 0.0, as [`crate::dwt`]) for `w = src[first + 2k ..][..T]`, each
+/// output k of `0..n` (contiguous `src`).
 fn band_all(h: &[f64], src: &[f64], first: usize, n: usize, out: &mut impl Out) {
     for k in 0..n {
         let at = first + 2 * k;
-        let v = if h.is_empty() { 0.0 } else { src.get(at..at + h.len()).map_or(0.0, |w| dot_reversed(h, w)) };
+        let w = src.get(at..at + h.len()).unwrap_or(&[]);
+        let v = h.iter().zip(w.iter().rev()).fold(0.0, |acc, (&c, &x)| acc + c * x);
         out.write(0, k, v);
     }
 }

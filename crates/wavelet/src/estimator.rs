@@ -50,7 +50,7 @@
 //! | default (rbio3.5, 4 levels, periodization, level-dep. soft), full | 5 566 | 7 841 | 12 754 | 22 227 | 39 327 |
 //! | same, streams                                                  | 4 337  | 5 223  | 6 791  | 9 302  | 12 556 |
 //! | same, incremental                                              | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
-//! | same, now                                                      | 3 735  | 3 717  | 4 103  | 4 750  | 5 571  |
+//! | same, now                                                      | 3 677  | 3 687  | 4 103  | 4 750  | 5 571  |
 //! | paper rule (bior3.5, 1 level, periodization, hard), full       | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
 //! | same, streams                                                  | 1 719  | 2 333  | 3 027  | 3 976  | 5 034  |
 //! | same, incremental                                              | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
