@@ -601,6 +601,9 @@ impl KalmanFilter {
     }
 }
 
+/// Largest block of R (rows) for which the update runs block by block (see `update_impl`).
+const SEQUENTIAL_BLOCK_MAX: usize = 8;
+
 /// Where the update takes H from.
 #[derive(Clone, Copy)]
 pub(crate) enum Design<'a> {
@@ -692,8 +695,12 @@ pub(crate) fn update_impl(
         out.innovation_norm2 = 0.0;
         return Ok(());
     }
+    // The block-sequential form for an R of several small blocks (measured: ahead of the batch form for the
+    // 7-row DD blocks of the UPC L1+L2 epochs, behind it for 16-row blocks, where the per-block overhead of
+    // its small kernels dominates); the batch form otherwise, and always for the Joseph form.
+    let sequential = ws.seq.blocks.len() > 1 && ws.seq.blocks.iter().all(|&(s, e)| e - s <= SEQUENTIAL_BLOCK_MAX);
     let norm2 = match form {
-        CovarianceUpdate::Cholesky => {
+        CovarianceUpdate::Cholesky if sequential => {
             let Workspace { sp, pn, u, dx, seq, .. } = ws;
             let norm2 = numeric_sequential(seq, sp, &state.p, pn, u, dx, n, v, (r_data, ldr))?;
             // Post-fit residuals ê = v − H Δx.
@@ -702,7 +709,7 @@ pub(crate) fn update_impl(
             sp.sub_mul_vec(&dx[..n], res);
             norm2
         }
-        CovarianceUpdate::Joseph => {
+        _ => {
             ws.sp.finish();
             numeric(ws, out, &state.p, n, v, r_ext, form)?
         }

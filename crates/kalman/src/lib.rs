@@ -27,7 +27,8 @@
 //! Performance (see `README.md` in this crate for the method and the figures): the update works on the
 //! nonzeros of H with hand-written kernels (AVX2 when available, identical results), 9-satellite L1+L2 in
 //! ≈ 7.6 µs including the model fill (was ≈ 20 µs); LAMBDA for 16 ambiguities ≈ 9 µs (was ≈ 16 µs),
-//! bit-identical to the previous solver.
+//! bit-identical to the previous solver. On the engine's UPC L1+L2 epochs (README, second round) the update
+//! and resolve path went from ≈ 254 000 to ≈ 188 000 instructions per epoch.
 //!
 //! ```
 //! use rtkwave_kalman::*;

@@ -16,7 +16,7 @@
 //!
 //! # Blocks that touch few columns
 //!
-//! A block whose rows touch only t < m_b distinct state columns T (the code DDs: the 3 position columns)
+//! A block whose rows touch only t ≤ m_b/2 distinct state columns T (the code DDs: the 3 position columns)
 //! changes P by a rank-t term. With H_b = C E_T (C = H_b[:, T], m_b × t) and C̃ = L_b⁻¹ C = Q [R_t; 0] (a
 //! Householder QR, stable also when C is rank deficient):
 //! Yᵀ Y = P[:, T] C̃ᵀ C̃ P[T, :] = Y'ᵀ Y' with Y' = R_t P[T, :] (t × n), and Δx += Y'ᵀ w with w the first
@@ -136,7 +136,8 @@ pub(crate) fn update_sequential(
         'rows: for i in s..e {
             for &c in sp.row(i).0 {
                 if sc.tpos[c].0 != sc.stamp {
-                    if t + 1 >= mb {
+                    // The rank form pays for its QR and M = C P[T, T] only when t is well below m_b.
+                    if 2 * (t + 1) > mb {
                         t = mb;
                         break 'rows;
                     }
@@ -163,7 +164,7 @@ pub(crate) fn update_sequential(
         if needs_full && !full {
             mirror_lower(pn.as_mut_slice(), ldp, n);
         }
-        if t < mb {
+        if 2 * t <= mb {
             norm2 += rank_block(sc, sp, pn, u, dx, n4, (s, e), t, (rb, ldr))?;
         } else {
             norm2 += row_block(sc, sp, pn, u, dx, n4, (s, e), (rb, ldr))?;

@@ -43,6 +43,20 @@ struct Problem {
 }
 
 fn problem(seed: u64, dynamics: Dynamics, sats: usize, freqs: usize, form: CovarianceUpdate) -> Problem {
+    problem_with(seed, dynamics, sats, freqs, form, false)
+}
+
+/// [`problem`], optionally in the engine's row order: per carrier all phase DDs, then all code DDs, so that
+/// R is block diagonal with one block per carrier and kind (the block-sequential update with its rank-3
+/// form for the code blocks).
+fn problem_with(
+    seed: u64,
+    dynamics: Dynamics,
+    sats: usize,
+    freqs: usize,
+    form: CovarianceUpdate,
+    engine_order: bool,
+) -> Problem {
     let mut rng = Rng::new(seed);
     let mut cfg = FilterConfig::new(dynamics);
     cfg.max_ambiguities = sats * freqs + 3; // spare capacity: strides larger than the dimension
@@ -79,6 +93,26 @@ fn problem(seed: u64, dynamics: Dynamics, sats: usize, freqs: usize, form: Covar
         let var_phase: Vec<f64> = (0..sats).map(|_| (0.01 + 0.04 * rng.uniform()).powi(2)).collect();
         let first = meas.rows();
         let ri = st.ambiguity_index(AmbiguityKey(f as u32)).unwrap();
+        if engine_order {
+            let k = sats - 1;
+            for s in 1..sats {
+                let si = st.ambiguity_index(AmbiguityKey((s * 4 + f) as u32)).unwrap();
+                let cols = DdAmbiguityColumns { satellite_index: si, reference_index: ri, wavelength_m: wl[f] };
+                meas.push_double_difference(0.1 * rng.normal(), los[s], los[0], Some(cols)).unwrap();
+            }
+            for s in 1..sats {
+                meas.push_double_difference(rng.normal(), los[s], los[0], None).unwrap();
+            }
+            for (block, var) in [(0, &var_phase), (k, &var_code)] {
+                for a in 0..k {
+                    for b in 0..k {
+                        let v = var[0] + if a == b { var[a + 1] } else { 0.0 };
+                        meas.set_r(first + block + a, first + block + b, v).unwrap();
+                    }
+                }
+            }
+            continue;
+        }
         for s in 1..sats {
             meas.push_double_difference(rng.normal(), los[s], los[0], None).unwrap();
             let si = st.ambiguity_index(AmbiguityKey((s * 4 + f) as u32)).unwrap();
@@ -128,7 +162,18 @@ fn reference(
 }
 
 fn check_against_reference(seed: u64, dynamics: Dynamics, sats: usize, freqs: usize, form: CovarianceUpdate) {
-    let Problem { mut kf, mut st, meas } = problem(seed, dynamics, sats, freqs, form);
+    check_against_reference_with(seed, dynamics, sats, freqs, form, false);
+}
+
+fn check_against_reference_with(
+    seed: u64,
+    dynamics: Dynamics,
+    sats: usize,
+    freqs: usize,
+    form: CovarianceUpdate,
+    engine_order: bool,
+) {
+    let Problem { mut kf, mut st, meas } = problem_with(seed, dynamics, sats, freqs, form, engine_order);
     let x0 = st.x().to_vec();
     let p0 = st.covariance().to_owned();
     let h = meas.h().to_owned();
@@ -171,6 +216,18 @@ proptest! {
             Dynamics::Kinematic { position_variance_m2: 900.0 }
         };
         check_against_reference(seed, dynamics, sats, freqs, CovarianceUpdate::Cholesky);
+    }
+
+    /// The engine's row order (phase block, code block per carrier): R of 2 or 4 blocks, updated block by
+    /// block, the code blocks (3 touched columns) in the rank-3 form once they have ≥ 6 rows (≥ 7 satellites).
+    #[test]
+    fn cholesky_form_engine_row_order_matches_reference(seed in any::<u64>(), sats in 4usize..=9, freqs in 1usize..=2, cv in any::<bool>()) {
+        let dynamics = if cv {
+            Dynamics::ConstantVelocity { acceleration_psd_enu_m2_s3: [0.1; 3] }
+        } else {
+            Dynamics::Kinematic { position_variance_m2: 900.0 }
+        };
+        check_against_reference_with(seed, dynamics, sats, freqs, CovarianceUpdate::Cholesky, true);
     }
 
     #[test]
