@@ -23,6 +23,8 @@
 //! [`PartialFixing::DropLargestVariance`] (largest diagonal of Q_â), one DD ambiguity is dropped and the
 //! search repeated until the ratio passes or fewer than [`AmbiguityConfig::min_ambiguities`] remain.
 
+use std::sync::{Mutex, OnceLock, PoisonError};
+
 use faer::MatRef;
 
 use crate::dense::Buf;
@@ -121,7 +123,12 @@ pub enum FixStatus {
 }
 
 /// Result of [`KalmanFilter::resolve`], held inside the filter (no allocation per epoch).
-#[derive(Debug, Clone)]
+///
+/// The resolve step computes eagerly what an engine reads every epoch: the fixed state x̌ and the 3 × 3
+/// covariance block of the fixed position. The full P̌ ([`Self::fixed_covariance`]) is computed on its first
+/// call after a fix, from the kept factors (bit for bit the same numbers as an eager computation; no
+/// allocation in steady state).
+#[derive(Debug)]
 pub struct FixOutput {
     /// Outcome.
     pub status: FixStatus,
@@ -139,7 +146,50 @@ pub struct FixOutput {
     fixed_dd: Vec<f64>,
     q_a: Buf,
     x: Vec<f64>,
+    /// P̌[0..3, 0..3] of the last fix (mirrored from the lower triangle).
+    pos_cov: [[f64; 3]; 3],
+    /// P̌ of the last fix, computed on the first [`Self::fixed_covariance`] call after it.
+    cov: OnceLock<Buf>,
+    /// What that computation needs (and the buffer it fills).
+    lazy: Mutex<LazyCovariance>,
+}
+
+/// The inputs of the on-demand P̌ = P − Yᵀ Y of the last fix (see [`fixed_solution`]).
+#[derive(Debug, Clone)]
+struct LazyCovariance {
+    /// Yᵀ = P Dᵀ L⁻ᵀ (n × q); rows `head..n` still hold P Dᵀ until the first [`FixOutput::fixed_covariance`].
+    y: Buf,
+    /// Rows of `y` already solved.
+    head: usize,
+    /// Cholesky factor L of Q_â.
+    l: Buf,
+    /// Copy of the float covariance P (n × n).
     p: Buf,
+    n: usize,
+    q: usize,
+    /// The buffer [`FixOutput::cov`] takes (returned to here by the next fix).
+    spare: Option<Buf>,
+}
+
+impl Clone for FixOutput {
+    fn clone(&self) -> Self {
+        Self {
+            status: self.status,
+            ratio: self.ratio,
+            squared_norms: self.squared_norms,
+            bootstrap_success_rate: self.bootstrap_success_rate,
+            candidates: self.candidates,
+            n: self.n,
+            pairs: self.pairs.clone(),
+            float_dd: self.float_dd.clone(),
+            fixed_dd: self.fixed_dd.clone(),
+            q_a: self.q_a.clone(),
+            x: self.x.clone(),
+            pos_cov: self.pos_cov,
+            cov: self.cov.clone(),
+            lazy: Mutex::new(self.lazy.lock().unwrap_or_else(PoisonError::into_inner).clone()),
+        }
+    }
 }
 
 impl FixOutput {
@@ -156,7 +206,17 @@ impl FixOutput {
             fixed_dd: vec![0.0; q_max],
             q_a: Buf::new(q_max, q_max),
             x: vec![0.0; n_max],
-            p: Buf::new(n_max, n_max),
+            pos_cov: [[0.0; 3]; 3],
+            cov: OnceLock::new(),
+            lazy: Mutex::new(LazyCovariance {
+                y: Buf::new(n_max, q_max),
+                head: 0,
+                l: Buf::new(q_max, q_max),
+                p: Buf::new(n_max, n_max),
+                n: 0,
+                q: 0,
+                spare: Some(Buf::new(n_max, n_max)),
+            }),
         }
     }
 
@@ -196,19 +256,42 @@ impl FixOutput {
     }
 
     /// Covariance of the fixed state P̌ (valid when fixed).
+    ///
+    /// Computed on the first call after a fix (P̌ = P − Yᵀ Y from the kept P, L and the unsolved rows of
+    /// P Dᵀ; no allocation), then kept until the next fix.
     pub fn fixed_covariance(&self) -> MatRef<'_, f64> {
-        self.p.view(self.n, self.n)
+        self.cov.get_or_init(|| self.lock_lazy().covariance()).view(self.n, self.n)
     }
 
-    /// Covariance of the fixed position, m².
+    /// Covariance of the fixed position, m² (computed with the fix: the same numbers as the leading 3 × 3
+    /// block of [`Self::fixed_covariance`]).
     pub fn fixed_position_covariance_m2(&self) -> [[f64; 3]; 3] {
-        let mut c = [[0.0; 3]; 3];
-        for (i, row) in c.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = self.p.get(i, j);
-            }
+        self.pos_cov
+    }
+
+    fn lock_lazy(&self) -> std::sync::MutexGuard<'_, LazyCovariance> {
+        self.lazy.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl LazyCovariance {
+    /// P̌ = P − Yᵀ Y (lower triangle, mirrored) into the spare buffer: solves the rows `head..n` of Yᵀ first
+    /// (rows are independent in [`right_solve_lower_transpose`], so they get the numbers a solve of all rows
+    /// gives).
+    fn covariance(&mut self) -> Buf {
+        let (n, q) = (self.n, self.q);
+        let mut out = self.spare.take().unwrap_or_else(|| Buf::new(self.p.rows_max(), self.p.cols_max()));
+        let ldy = self.y.rows_max();
+        if self.head < n {
+            let rest = n - self.head;
+            let (ld, ldl) = (self.l.as_slice(), self.l.rows_max());
+            right_solve_lower_transpose(ld, ldl, q, &mut self.y.as_mut_slice()[self.head..], ldy, |_| rest);
+            self.head = n;
         }
-        c
+        let ldo = out.rows_max();
+        sub_syrk_lower(out.as_mut_slice(), ldo, self.p.as_slice(), self.p.rows_max(), self.y.as_slice(), ldy, n, q);
+        mirror_lower(out.as_mut_slice(), ldo, n);
+        out
     }
 }
 
@@ -219,10 +302,8 @@ pub(crate) struct ResolveWorkspace {
     lambda: Lambda,
     active: Vec<usize>,
     idx: Vec<(usize, usize)>,
-    /// P Dᵀ (n × q), then (L⁻¹ D P)ᵀ in place.
-    pdt: Buf,
-    /// Cholesky factor of Q_â.
-    l: Buf,
+    /// State indices (satellite, reference) of the active subset, in order.
+    sr: Vec<(usize, usize)>,
     t: Buf,
 }
 
@@ -233,8 +314,7 @@ impl ResolveWorkspace {
             lambda: Lambda::with_capacity(q_max, cfg.max_search_iterations),
             active: Vec::with_capacity(q_max),
             idx: Vec::with_capacity(q_max),
-            pdt: Buf::new(n_max, q_max),
-            l: Buf::new(q_max, q_max),
+            sr: Vec::with_capacity(q_max),
             t: Buf::new(q_max, 1),
         }
     }
@@ -286,26 +366,16 @@ impl KalmanFilter {
                 out.status = FixStatus::TooFewAmbiguities;
                 break;
             }
-            // PDᵀ (n × q) and â, Q_â.
+            // â and Q_â = D P Dᵀ.
             out.pairs.clear();
+            rw.sr.clear();
             for (c, &k) in rw.active.iter().enumerate() {
                 let (s, r) = rw.idx[k];
                 out.pairs.push(ambiguities[k]);
+                rw.sr.push((s, r));
                 out.float_dd[c] = state.x[s] - state.x[r];
-                let (ps, pr) = (&pd[s * ldp..s * ldp + n], &pd[r * ldp..r * ldp + n]);
-                for ((d, a), b) in rw.pdt.col_mut(c, n).iter_mut().zip(ps).zip(pr) {
-                    *d = a - b;
-                }
             }
-            for c in 0..q {
-                let col = rw.pdt.col(c, n);
-                let qc = out.q_a.col_mut(c, q);
-                for (c2, &k2) in rw.active.iter().enumerate() {
-                    let (s, r) = rw.idx[k2];
-                    qc[c2] = col[s] - col[r];
-                }
-            }
-            out.q_a.symmetrise(q);
+            form_q_a(&mut out.q_a, pd, ldp, &rw.sr);
             let summary: IlsSummary = rw.lambda.solve(&out.float_dd[..q], out.q_a.view(q, q))?;
             out.ratio = summary.ratio;
             out.squared_norms = summary.squared_norms;
@@ -377,9 +447,42 @@ impl KalmanFilter {
     }
 }
 
+/// Q_â = D P Dᵀ for the pairs `sr` = (satellite, reference) state indices, from P (stride `ldp`):
+/// Q_ij = (P_{s_i s_j} − P_{s_i r_j}) − (P_{r_i s_j} − P_{r_i r_j}) (column j of P Dᵀ, then the DD of its rows),
+/// made exactly symmetric as ½ (Q_ij + Q_ji) off the diagonal (both computed), in one pass over the lower
+/// triangle with the four columns of P it reads.
+fn form_q_a(q_a: &mut Buf, pd: &[f64], ldp: usize, sr: &[(usize, usize)]) {
+    let q = sr.len();
+    let ldq = q_a.rows_max();
+    let qa = q_a.as_mut_slice();
+    if q == 0 {
+        return;
+    }
+    let top = sr.iter().map(|&(s, r)| s.max(r)).max().unwrap_or(0);
+    assert!(top < ldp && top * (ldp + 1) < pd.len() && (q - 1) * (ldq + 1) < qa.len(), "form_q_a: out of bounds");
+    let (p, o) = (pd.as_ptr(), qa.as_mut_ptr());
+    // SAFETY: every P index is i + j·ldp with i, j ≤ top (asserted above), every Q index i + j·ldq with
+    // i, j < q (asserted above).
+    unsafe {
+        let at = |i: usize, j: usize| *p.add(i + j * ldp);
+        for (j, &(sj, rj)) in sr.iter().enumerate() {
+            *o.add(j + j * ldq) = (at(sj, sj) - at(sj, rj)) - (at(rj, sj) - at(rj, rj));
+            for (i, &(si, ri)) in sr.iter().enumerate().skip(j + 1) {
+                // Q_ij from column j of P Dᵀ, Q_ji from column i.
+                let a = (at(si, sj) - at(si, rj)) - (at(ri, sj) - at(ri, rj));
+                let b = (at(sj, si) - at(sj, ri)) - (at(rj, si) - at(rj, ri));
+                let v = 0.5 * (a + b);
+                *o.add(i + j * ldq) = v;
+                *o.add(j + i * ldq) = v;
+            }
+        }
+    }
+}
+
 /// The conditional (fixed) solution of [`KalmanFilter::resolve`] into `rw.out` (AVX2 instantiation when the
-/// CPU has it; see [`crate::kernels`]): Q_â = L Lᵀ, t = Q_â⁻¹ (â − ǎ), x̌ = x̂ − PDᵀ t, Yᵀ = PDᵀ L⁻ᵀ (in place),
-/// P̌ = P − Yᵀ Y (lower triangle, mirrored).
+/// CPU has it; see [`crate::kernels`]): Yᵀ = P Dᵀ, Q_â = L Lᵀ, t = Q_â⁻¹ (â − ǎ), x̌ = x̂ − P Dᵀ t, then
+/// Yᵀ ← P Dᵀ L⁻ᵀ in place for the first four rows only and P̌[0..3, 0..3] = P − Yᵀ Y on them (lower triangle,
+/// mirrored). The rest of P̌ waits for [`FixOutput::fixed_covariance`] (P is copied for it).
 fn fixed_solution(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize, q: usize) -> Result<()> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
@@ -398,23 +501,49 @@ unsafe fn fixed_solution_avx2(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: 
 #[inline(always)]
 fn fixed_solution_inline(rw: &mut ResolveWorkspace, p: &Buf, x: &[f64], n: usize, q: usize) -> Result<()> {
     let out = &mut rw.out;
-    let ldl = rw.l.rows_max();
-    cholesky_lower(rw.l.as_mut_slice(), ldl, q, Some((out.q_a.as_slice(), out.q_a.rows_max()))).map_err(|pivot| {
+    let lz = out.lazy.get_mut().unwrap_or_else(PoisonError::into_inner);
+    if let Some(b) = out.cov.take() {
+        lz.spare = Some(b);
+    }
+    // The lazy inputs describe no valid fix until they are complete.
+    lz.n = 0;
+    lz.head = 0;
+    let (pd, ldp) = (p.as_slice(), p.rows_max());
+    for (c, &(s, r)) in rw.sr.iter().enumerate() {
+        let (ps, pr) = (&pd[s * ldp..s * ldp + n], &pd[r * ldp..r * ldp + n]);
+        for ((d, a), b) in lz.y.col_mut(c, n).iter_mut().zip(ps).zip(pr) {
+            *d = a - b;
+        }
+    }
+    let ldl = lz.l.rows_max();
+    cholesky_lower(lz.l.as_mut_slice(), ldl, q, Some((out.q_a.as_slice(), out.q_a.rows_max()))).map_err(|pivot| {
         KalmanError::NotPositiveDefinite { matrix: "DD ambiguity covariance Q_a = D P Dᵀ", pivot, dim: q }
     })?;
-    let ld = rw.l.as_slice();
+    let ld = lz.l.as_slice();
     let t = rw.t.col_mut(0, q);
     for ((tc, a), z) in t.iter_mut().zip(&out.float_dd[..q]).zip(&out.fixed_dd[..q]) {
         *tc = a - z;
     }
     solve_lower(ld, ldl, q, t);
     solve_lower_transpose(ld, ldl, q, t);
-    let ldt = rw.pdt.rows_max();
+    let ldy = lz.y.rows_max();
     let xs = &mut out.x[..n];
-    gemm_nt(xs, n, (0, 0), rw.pdt.as_slice(), ldt, 0, t, (0, 1), 0, (n, 1), 0..q, -1.0, Base::From(x, n, (0, 0)));
-    right_solve_lower_transpose(ld, ldl, q, rw.pdt.as_mut_slice(), ldt, |_| n);
-    let ldo = out.p.rows_max();
-    sub_syrk_lower(out.p.as_mut_slice(), ldo, p.as_slice(), p.rows_max(), rw.pdt.as_slice(), ldt, n, q);
-    mirror_lower(out.p.as_mut_slice(), ldo, n);
+    gemm_nt(xs, n, (0, 0), lz.y.as_slice(), ldy, 0, t, (0, 1), 0, (n, 1), 0..q, -1.0, Base::From(x, n, (0, 0)));
+    // Rows are independent in the right solve: the first four now, the others on demand.
+    let head = n.min(4);
+    right_solve_lower_transpose(ld, ldl, q, lz.y.as_mut_slice(), ldy, |_| head);
+    let h3 = n.min(3);
+    let mut c = [0.0f64; 9];
+    let y = lz.y.as_slice();
+    gemm_nt(&mut c, 3, (0, 0), y, ldy, 0, y, (1, ldy), 0, (h3, h3), 0..q, -1.0, Base::From(pd, ldp, (0, 0)));
+    for (i, row) in out.pos_cov.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = if i < h3 && j < h3 { c[i.max(j) + i.min(j) * 3] } else { 0.0 };
+        }
+    }
+    for j in 0..n {
+        lz.p.col_mut(j, n).copy_from_slice(&pd[j * ldp..j * ldp + n]);
+    }
+    (lz.n, lz.q, lz.head) = (n, q, head);
     Ok(())
 }

@@ -87,6 +87,8 @@ fn steady_state_epochs_do_not_allocate() {
             kf.update(&mut st, &meas).unwrap();
             if kf.resolve(&st, &pairs).unwrap().is_fixed() {
                 *fixed += 1;
+                // The on-demand fixed covariance reuses its buffers too.
+                assert!(kf.last_fix().fixed_covariance()[(0, 0)] > 0.0);
                 kf.hold(&mut st).unwrap();
             }
             set_counting(false);

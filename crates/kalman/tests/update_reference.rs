@@ -12,7 +12,7 @@ use common::{inverse, Rng, Scenario, L1_M, L2_M};
 use proptest::prelude::*;
 use rtkwave_kalman::faer::Mat;
 use rtkwave_kalman::{
-    AmbiguityKey, CovarianceUpdate, DdAmbiguityColumns, Dynamics, FilterConfig, FilterState, KalmanFilter,
+    AmbiguityKey, CovarianceUpdate, DdAmbiguityColumns, Dynamics, FilterConfig, FilterState, FixStatus, KalmanFilter,
     MeasurementModel, Prediction,
 };
 
@@ -387,6 +387,23 @@ fn fixed_solution_matches_reference() {
         for i in 0..n {
             for j in 0..n {
                 assert_eq!(pf[(i, j)].to_bits(), pf[(j, i)].to_bits());
+            }
+        }
+        // The eager position block is the leading 3 × 3 block of the on-demand P̌, bit for bit.
+        let cf = fix.fixed_position_covariance_m2();
+        for i in 0..3 {
+            for j in 0..3 {
+                assert_eq!(cf[i][j].to_bits(), pf[(i, j)].to_bits(), "epoch {k}: position block ({i},{j})");
+            }
+        }
+        // P̌ on demand after a later resolve that does not fix (the kept inputs are the fix's): same numbers.
+        assert!(kf.resolve(&st, &pairs).unwrap().is_fixed());
+        let single = kf.resolve(&st, &pairs[..1]).unwrap();
+        assert_eq!(single.status, FixStatus::TooFewAmbiguities);
+        let late = kf.last_fix().fixed_covariance();
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(late[(i, j)].to_bits(), pf[(i, j)].to_bits(), "epoch {k}: late P̌ ({i},{j})");
             }
         }
         checked += 1;
