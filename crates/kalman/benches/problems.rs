@@ -142,3 +142,88 @@ pub fn resolve_problem() -> (KalmanFilter, FilterState, Vec<DdAmbiguity>) {
         .collect();
     (kf, st, pairs)
 }
+
+#[path = "engine_epoch.rs"]
+pub mod engine_epoch;
+
+/// The engine-shaped problem (`kf_update/engine_l1l2`, `resolve/engine_l1l2`): one real epoch of the engine
+/// ([`engine_epoch`]: n = 17, m = 24, R in 4 blocks of 6 rows, q = 12) on a filter sized as the engine's
+/// (99 states, 192 rows), partial fixing by priority as the engine configures it.
+pub struct EngineProblem {
+    pub kf: KalmanFilter,
+    /// The predicted state of the epoch (restored before each update).
+    pub base: FilterState,
+    pub st: FilterState,
+    pub meas: MeasurementModel,
+    pub pairs: Vec<DdAmbiguity>,
+}
+
+impl EngineProblem {
+    pub fn new() -> Self {
+        use engine_epoch::{N, P, X};
+        let mut cfg = FilterConfig::new(Dynamics::Kinematic { position_variance_m2: 900.0 });
+        cfg.max_ambiguities = 96;
+        cfg.max_measurements = 192;
+        cfg.ambiguity.partial = rtkwave_kalman::PartialFixing::DropLowestPriority;
+        let kf = KalmanFilter::new(cfg).unwrap();
+        let mut st = kf.initial_state([0.0; 3], 900.0).unwrap();
+        for a in 3..N {
+            st.add_ambiguity(AmbiguityKey(a as u32), 0.0, 1.0).unwrap();
+        }
+        let p = Mat::from_fn(N, N, |i, j| P[i + j * N]);
+        st.set_estimate(&X, p.as_ref()).unwrap();
+        let pairs = engine_epoch::PAIRS
+            .iter()
+            .map(|&(s, r)| DdAmbiguity {
+                satellite: AmbiguityKey(s as u32),
+                reference: AmbiguityKey(r as u32),
+                priority: s as f64,
+            })
+            .collect();
+        let meas = kf.measurement_model();
+        Self { kf, base: st.clone(), st, meas, pairs }
+    }
+
+    /// Restores the predicted state and fills the model as the engine does (rows, then H, then R by blocks).
+    pub fn fill(&mut self) {
+        use engine_epoch::{BLOCK, H_AMB, H_POS, M, N, R_BLOCKS, V};
+        self.st.clone_from(&self.base);
+        let meas = &mut self.meas;
+        meas.begin(N).unwrap();
+        for i in 0..M {
+            let row = meas.push_row(V[i]).unwrap();
+            for (k, &h) in H_POS[i].iter().enumerate() {
+                meas.set_h(row, k, h).unwrap();
+            }
+            if let Some((s, hs, r, hr)) = H_AMB[i] {
+                meas.set_h(row, s, hs).unwrap();
+                meas.set_h(row, r, hr).unwrap();
+            }
+        }
+        meas.set_r_with(|a, b| {
+            if a / BLOCK == b / BLOCK {
+                R_BLOCKS[a / BLOCK][(a % BLOCK) * BLOCK + b % BLOCK]
+            } else {
+                0.0
+            }
+        });
+    }
+
+    /// One `kf_update/engine_l1l2` iteration: [`Self::fill`] and the update; returns the LOM statistic.
+    pub fn update(&mut self) -> f64 {
+        self.fill();
+        self.kf.update(&mut self.st, &self.meas).unwrap().lom
+    }
+
+    /// One `resolve/engine_l1l2` iteration on the updated state (call [`Self::update`] once first).
+    pub fn resolve(&mut self) -> f64 {
+        let f = self.kf.resolve(&self.st, &self.pairs).unwrap();
+        f.ratio + f.fixed_state()[0]
+    }
+}
+
+impl Default for EngineProblem {
+    fn default() -> Self {
+        Self::new()
+    }
+}

@@ -2,12 +2,14 @@
 //!
 //! `valgrind --tool=callgrind target/release/examples/profile update_l1l2 1000`
 //!
-//! Workloads: `update_l1`, `update_l1l2` (and `fill_l1`, `fill_l1l2`: the same without the update), `lambda8`, `lambda16`, `lambda24`, `resolve16`.
+//! Workloads: `update_l1`, `update_l1l2` (and `fill_l1`, `fill_l1l2`: the same without the update), `lambda8`, `lambda16`, `lambda24`, `resolve16`,
+//! and the engine epoch (`benches/engine_epoch.rs`): `engine_fill`, `engine_update` (fill + update),
+//! `engine_resolve` (update once, then resolves), `engine_all` (fill + update + resolve).
 
 #[path = "../benches/problems.rs"]
 mod problems;
 
-use problems::{lambda_problem, resolve_problem, UpdateProblem, L1_M, L2_M};
+use problems::{lambda_problem, resolve_problem, EngineProblem, UpdateProblem, L1_M, L2_M};
 use rtkwave_kalman::Lambda;
 use std::hint::black_box;
 
@@ -39,7 +41,37 @@ fn main() {
             let (mut kf, st, pairs) = resolve_problem();
             Box::new(move || kf.resolve(&st, &pairs).unwrap().ratio)
         }
+        "engine_fill" => {
+            let mut e = EngineProblem::new();
+            Box::new(move || {
+                e.fill();
+                e.meas.rows() as f64
+            })
+        }
+        "engine_update" => {
+            let mut e = EngineProblem::new();
+            Box::new(move || e.update())
+        }
+        "engine_resolve" => {
+            let mut e = EngineProblem::new();
+            e.update();
+            Box::new(move || e.resolve())
+        }
+        "engine_all" => {
+            let mut e = EngineProblem::new();
+            Box::new(move || e.update() + e.resolve())
+        }
         "stats" => {
+            let mut e = EngineProblem::new();
+            e.update();
+            let f = e.kf.resolve(&e.st, &e.pairs).unwrap();
+            println!(
+                "engine: q {} ratio {} status {:?} norms {:?}",
+                f.ambiguities().len(),
+                f.ratio,
+                f.status,
+                f.squared_norms
+            );
             for n in [8usize, 16, 24] {
                 let (a, q) = lambda_problem(n);
                 let mut lam = Lambda::with_capacity(n, 1_000_000);

@@ -428,3 +428,79 @@ fn set_r_with_equals_set_r() {
     });
     assert_eq!(calls, m * (m + 1) / 2);
 }
+
+#[path = "../benches/problems.rs"]
+mod problems;
+
+/// One real epoch of the engine (UPC L1+L2 WAV, `benches/engine_epoch.rs`: n = 17, m = 24, R in 4 blocks of
+/// 6, q = 12, buffers 99 / 192): the update against the textbook formulas (as in
+/// [`check_against_reference_with`]) and the fixed solution against the conditional-estimation formulas (as
+/// in [`fixed_solution_matches_reference`]), same tolerances.
+#[test]
+fn engine_epoch_update_and_fixed_solution_match_reference() {
+    let mut e = problems::EngineProblem::new();
+    e.fill();
+    let x0 = e.st.x().to_vec();
+    let p0 = e.st.covariance().to_owned();
+    let (h, r, v) = (e.meas.h().to_owned(), e.meas.r().to_owned(), e.meas.innovation().to_vec());
+    let (xr, pr, sr, _, tr, _) = reference(&x0, &p0, &h, &r, &v);
+    let lom = e.kf.update(&mut e.st, &e.meas).unwrap().lom;
+    let tol = 1e-9;
+    // Δx = P Hᵀ S⁻¹ v with S of this epoch badly conditioned (900 m² position prior against 3 mm phase):
+    // any backward-stable solve, the reference's explicit inverse included, is only good to ≈ κ(S) ε
+    // (κ_F(S) ≈ 4e8 here, κ ε ≈ 1e-7; observed ≈ 2e-9), so that is the bound for Δx; P⁺ and T to 1e-9.
+    let fro = |a: &Mat<f64>| {
+        let mut s = 0.0;
+        for j in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                s += a[(i, j)] * a[(i, j)];
+            }
+        }
+        f64::sqrt(s)
+    };
+    let kappa_eps = fro(&sr) * fro(&inverse(&sr)) * f64::EPSILON;
+    let dx = Mat::from_fn(x0.len(), 1, |i, _| e.st.x()[i] - x0[i]);
+    let dxr = Mat::from_fn(x0.len(), 1, |i, _| xr[(i, 0)] - x0[i]);
+    assert!(rel_err(&dx, &dxr) < kappa_eps, "Δx {} (κ ε {kappa_eps})", rel_err(&dx, &dxr));
+    let p = e.st.covariance().to_owned();
+    assert!(rel_err(&p, &pr) < tol, "P⁺ {}", rel_err(&p, &pr));
+    assert!((lom - tr).abs() < tol * tr, "LOM {lom} vs {tr}");
+
+    let fix = e.kf.resolve(&e.st, &e.pairs).unwrap();
+    assert_eq!(fix.status, FixStatus::Fixed, "ratio {}", fix.ratio);
+    let (n, q) = (e.st.dim(), e.pairs.len());
+    assert_eq!(fix.ambiguities().len(), q);
+    let d = Mat::from_fn(q, n, |c, i| {
+        let (s, r) = problems::engine_epoch::PAIRS[c];
+        if i == s {
+            1.0
+        } else if i == r {
+            -1.0
+        } else {
+            0.0
+        }
+    });
+    let xm = col(e.st.x());
+    let qa = &d * &p * d.transpose();
+    assert!(rel_err(&fix.float_covariance().to_owned(), &qa) < tol, "Q_â");
+    let qi = inverse(&qa);
+    let a_fix = col(fix.fixed_ambiguities_cycles());
+    let x_ref = &xm - &p * d.transpose() * &qi * (&d * &xm - &a_fix);
+    let p_ref = &p - &p * d.transpose() * &qi * &d * &p;
+    let dx = &col(fix.fixed_state()) - &xm;
+    let dx_ref = &x_ref - &xm;
+    assert!(rel_err(&dx, &dx_ref) < tol, "x̌ {}", rel_err(&dx, &dx_ref));
+    let pf = fix.fixed_covariance().to_owned();
+    let scale = (0..n).map(|i| p[(i, i)]).fold(0.0, f64::max);
+    let worst = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .map(|(i, j)| (pf[(i, j)] - p_ref[(i, j)]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-12 * scale, "P̌ off by {worst} (scale {scale})");
+    let cf = fix.fixed_position_covariance_m2();
+    for i in 0..3 {
+        for j in 0..3 {
+            assert_eq!(cf[i][j].to_bits(), pf[(i, j)].to_bits());
+        }
+    }
+}
