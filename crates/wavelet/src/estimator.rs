@@ -69,7 +69,9 @@ use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
+use crate::pivot_median::PivotMedian;
 use crate::point_synthesis::PointSynthesis;
+use crate::rank1_dwt::Rank1Dwt;
 use crate::running_mad::RunningMad;
 use crate::sliding_dwt::SlidingDwt;
 use crate::threshold::{
@@ -97,6 +99,20 @@ pub enum Extrapolation {
     Hold,
     /// `ŷ[k] = 2 ŷ[k−1] − ŷ[k−2]` (linear, from the last two reconstructed samples).
     Linear,
+}
+
+/// How [`SlidingEstimator::push`] computes the forward transform and the medians (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FastPath {
+    /// Periodisation with `2^L | τ`: rank-1 updates of the circular undecimated transform, medians by
+    /// selection; exact to rounding (the contract in the module docs). The default where it applies.
+    RankOne,
+    /// Periodisation with an even τ: coefficients kept per phase and recomputed where new samples reach;
+    /// bit-identical to [`Dwt::forward`]. The default for even τ not divisible by `2^L`, and what
+    /// [`SlidingEstimator::new_exact`] gives under periodisation.
+    Circular,
+    /// Every other configuration: undecimated streams plus window edges ([`SlidingDwt`]); bit-identical.
+    Streams,
 }
 
 /// Configuration of a [`SlidingEstimator`].
@@ -179,11 +195,36 @@ enum Fast {
     /// Every other configuration: undecimated streams plus window edges ([`SlidingDwt`]), medians kept
     /// incrementally ([`RunningMad`]).
     Streams { sliding: SlidingDwt, mad: RunningMad },
+    /// Periodisation with `2^L | τ`: rank-1 updated bands ([`Rank1Dwt`]), medians around the last ones
+    /// ([`PivotMedian`]).
+    Rank1 { r1: Rank1Dwt, medians: PivotMedian },
 }
 
 impl SlidingEstimator {
-    /// Build the estimator and allocate everything it will need.
+    /// Build the estimator and allocate everything it will need. Under periodisation with `2^L | τ` (the
+    /// default configuration) the fast path is [`FastPath::RankOne`], exact to rounding; see
+    /// [`SlidingEstimator::new_exact`] for the bit-identical one.
     pub fn new(config: EstimatorConfig) -> Result<Self, WaveletError> {
+        Self::build(config, true)
+    }
+
+    /// As [`SlidingEstimator::new`], but with a fast path whose coefficients, thresholds and summaries are
+    /// bit-identical to the full computation ([`FastPath::Circular`] or [`FastPath::Streams`], never
+    /// [`FastPath::RankOne`]).
+    pub fn new_exact(config: EstimatorConfig) -> Result<Self, WaveletError> {
+        Self::build(config, false)
+    }
+
+    /// The fast path [`SlidingEstimator::push`] uses.
+    pub fn fast_path(&self) -> FastPath {
+        match self.fast {
+            Fast::Circular { .. } => FastPath::Circular,
+            Fast::Streams { .. } => FastPath::Streams,
+            Fast::Rank1 { .. } => FastPath::RankOne,
+        }
+    }
+
+    fn build(config: EstimatorConfig, rank_one: bool) -> Result<Self, WaveletError> {
         if config.window < MIN_WINDOW {
             return Err(WaveletError::WindowTooShort { window: config.window, min: MIN_WINDOW });
         }
@@ -203,12 +244,14 @@ impl SlidingEstimator {
             (NoiseSigma::Mad, _) => 1,
         };
         let lens: Vec<usize> = (1..=mad_levels).map(|l| plan.detail(l).map_or(0, <[f64]>::len)).collect();
-        let fast = match CircularDwt::new(&plan) {
-            Some(circ) => {
+        let rank1 = if rank_one { Rank1Dwt::new(&plan) } else { None };
+        let fast = match (rank1, CircularDwt::new(&plan)) {
+            (Some(r1), _) => Fast::Rank1 { r1, medians: PivotMedian::new(mad_levels, longest) },
+            (None, Some(circ)) => {
                 let interiors: Vec<_> = (1..=mad_levels).map(|l| circ.detail_interior(l)).collect();
                 Fast::Circular { circ, mad: RunningMad::new(&interiors, &lens) }
             }
-            None => {
+            (None, None) => {
                 let sliding = SlidingDwt::new(&plan);
                 let interiors: Vec<_> = (1..=mad_levels).map(|l| sliding.detail_interior(l)).collect();
                 Fast::Streams { sliding, mad: RunningMad::new(&interiors, &lens) }
@@ -259,6 +302,7 @@ impl SlidingEstimator {
                 mad.reset();
             }
             Fast::Streams { mad, .. } => mad.reset(),
+            Fast::Rank1 { r1, .. } => r1.reset(),
         }
     }
 
@@ -312,8 +356,10 @@ impl SlidingEstimator {
     pub fn last_reconstruction(&mut self) -> &[f64] {
         if !self.recon_valid && self.last.is_some() {
             if !self.plan_current {
-                if let Fast::Circular { circ, .. } = &self.fast {
-                    circ.write_to(&mut self.plan);
+                match &self.fast {
+                    Fast::Circular { circ, .. } => circ.write_to(&mut self.plan),
+                    Fast::Rank1 { r1, .. } => r1.write_to(&mut self.plan),
+                    Fast::Streams { .. } => {}
                 }
                 self.plan_current = true;
             }
@@ -334,6 +380,7 @@ impl SlidingEstimator {
         match &mut self.fast {
             Fast::Circular { circ, .. } => circ.push(sample),
             Fast::Streams { sliding, .. } => sliding.push(sample),
+            Fast::Rank1 { r1, .. } => r1.push(sample),
         }
         self.head += 1;
         if self.head == self.window {
@@ -349,6 +396,30 @@ impl SlidingEstimator {
         let (n, levels, kind) = (self.window, self.plan.levels(), self.rule.kind);
         let (circ, mad) = match &mut self.fast {
             Fast::Circular { circ, mad } => (circ, mad),
+            Fast::Rank1 { r1, medians } => {
+                r1.forward();
+                let start = r1.window_start();
+                let (sigma_finest, lambda_finest) = level_lambdas_by(
+                    n,
+                    self.factor,
+                    levels,
+                    &self.rule,
+                    &self.gains,
+                    |level| medians.median_abs(level, r1.detail(level), start),
+                    &mut self.lambdas,
+                );
+                let finest = r1.detail(1);
+                let zeroed_finest = match self.lambdas.first().copied().flatten() {
+                    Some(lambda) => zeroed_count(finest, lambda, kind),
+                    None => finest.iter().filter(|v| **v == 0.0).count(),
+                };
+                self.last =
+                    Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest: finest.len() });
+                self.shrunk = false;
+                self.plan_current = false;
+                self.recon_valid = false;
+                return Some(self.point.evaluate_shrunk_with(r1.approx(), |l| r1.detail(l), &self.lambdas, kind));
+            }
             Fast::Streams { sliding, mad } => {
                 // When full, `head` points at the oldest sample. The lengths match by construction, so this
                 // cannot fail.

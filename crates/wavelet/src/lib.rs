@@ -11,6 +11,9 @@
 //! * [`multilevel`]: the Mallat pyramid — [`Dwt`] plan (no allocation per transform), [`wavedec`], [`waverec`].
 //! * `circular_dwt` (private): the periodised DWT of a sliding window kept per phase, recomputing only the
 //!   coefficients new samples reach (the estimator's fast path under periodisation).
+//! * `rank1_dwt` (private): the same by rank-1 updates of the circular undecimated transform, exact to
+//!   rounding (the estimator's default fast path under periodisation when `2^L` divides the window).
+//! * `pivot_median` (private): `median(|d|)` by counting around the previous median, then a short scan.
 //! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
 //! * `running_mad` (private): the MAD medians of a sliding window's detail bands, kept incrementally.
 //! * [`sliding_dwt`]: the multi-level DWT of a sliding window, reading the edge-independent coefficients
@@ -41,7 +44,9 @@ pub mod error;
 pub mod estimator;
 pub mod mode;
 pub mod multilevel;
+mod pivot_median;
 pub mod point_synthesis;
+mod rank1_dwt;
 mod running_mad;
 pub mod sliding_dwt;
 pub mod swt;
@@ -52,7 +57,7 @@ pub mod wavelet;
 pub use denoise::{denoise, newest_sample_weights};
 pub use dwt::{dwt, dwt_into, dwt_len, dwt_max_level, idwt, idwt_into, idwt_len};
 pub use error::WaveletError;
-pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, SlidingEstimator, MIN_WINDOW};
+pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, FastPath, SlidingEstimator, MIN_WINDOW};
 pub use mode::Mode;
 pub use multilevel::{wavedec, waverec, Dwt};
 pub use point_synthesis::PointSynthesis;

@@ -1,0 +1,457 @@
+//! Multi-level periodised DWT of a sliding window by rank-1 updates of the circular undecimated transform
+//! (the default fast path of [`crate::SlidingEstimator`] under [`Mode::Periodization`] when `2^L | N`).
+//!
+//! Under periodisation a window of N samples with `2^L | N` is analysed circularly at every level, and its
+//! coefficients are samples of the circular undecimated ("à trous") transform of the ring `x[u]`, u = 0..N, that
+//! holds the window indexed by absolute time mod N (the derivation is in `circular_dwt`): with `A_0 = x`,
+//!
+//! `A_j[u] = Σ_m h[m] · A_(j−1)[(u − 2^(j−1) m) mod N]`, `D_j[u] = Σ_m g[m] · A_(j−1)[(u − 2^(j−1) m) mod N]`,
+//!
+//! the window whose oldest sample sits in ring slot p has `cD_j[k] = D_j[(p + c_j + 2^j k) mod N]` and
+//! `cA_L[k] = A_L[(p + c_L + 2^L k) mod N]`, `c_j = (F/2)(2^j − 1)`. Each band is a circular convolution of
+//! the ring, `D_j = G_j ⊛ x`, with `G_j` the periodised equivalent filter of the band (`D_j` of a unit impulse
+//! in slot 0). A new sample replaces only ring slot p, so each band moves by a rank-1 term:
+//!
+//! `D_j[u] += (x_new − x_old) · G_j[(u − p) mod N]`,
+//!
+//! one multiply-add per ring position that `G_j` reaches: `G_j` is stored twice (length 2N) so that the update is
+//! at most two contiguous slices, which the compiler vectorises. For rbio3.5, τ = 64 and four levels the
+//! supports are 12, 26, 54 and 64 (all) of the details and 46 of the approximation: 202 multiply-adds per
+//! update, against ≈ 350 (and far more bookkeeping) for the exact per-phase recomputation of `circular_dwt`.
+//! Only the bands the estimator reads are kept: the L detail bands and the level-L approximation.
+//!
+//! ## Rounding, drift and the exact recomputation
+//!
+//! The updated values differ from the direct computation by rounding only, and that difference would
+//! accumulate (a random walk of `ε · |D_j|` per update). The bands are therefore recomputed from the ring by
+//! the à trous recursion above every [`EXACT_EVERY_WINDOWS`] · N updates (amortised: ≈ 4 000 multiply-adds per
+//! recomputation at the default configuration, ≈ 60 per update), and at the first window after a
+//! [`Rank1Dwt::reset`] (samples arriving before the window is full are only stored). A recomputed band's terms
+//! are those of the exact path in the same order, so right after a recomputation the coefficients equal
+//! [`Dwt::forward`]'s bit for bit (tested); in between they are exact to rounding: within a few ulps of
+//! `max|x|` times the filter gains (tested over 100 000 updates of values ≈ 1e3 varying by 1e-3).
+
+use crate::dwt::support;
+use crate::mode::Mode;
+use crate::multilevel::Dwt;
+
+/// The bands are recomputed from the ring every this many whole windows of updates.
+pub(crate) const EXACT_EVERY_WINDOWS: usize = 1;
+
+/// One kept band: its values, its equivalent filter and where the window's coefficients sit.
+///
+/// The value at ring position u < N is `buf[u] + buf[u + N]`: an update starting at position `u0 = (p + lo) mod N`
+/// is added to the one contiguous slice `buf[u0 .. u0 + len4]` (the part beyond N, which wrapped round the
+/// ring, accumulates in the second half), so that no update is split.
+#[derive(Debug, Clone)]
+struct Band {
+    /// `2N + 4` partial values (see above; the last 4 only ever receive zeros).
+    buf: Vec<f64>,
+    /// `G[(lo + i) mod N]` for i < len, then zeros up to `len4`, the length rounded up to a multiple of 4.
+    g: Vec<f64>,
+    /// Non-zero part of G: the cyclic arc `lo, lo + 1, …, lo + len − 1` (mod N).
+    lo: usize,
+    len: usize,
+    /// Coefficient k of the window starting at slot p is `D[(p + offset + stride·k) mod N]`.
+    offset: usize,
+    stride: usize,
+    /// The coefficients of the last window decomposed, in window order.
+    coeffs: Vec<f64>,
+}
+
+impl Band {
+    /// `D[(p + lo + i) mod N] += delta · G[lo + i]` over G's support.
+    #[inline(always)]
+    fn add(&mut self, p: usize, delta: f64) {
+        let n = self.coeffs.len() * self.stride;
+        let mut u0 = p + self.lo;
+        if u0 >= n {
+            u0 -= n;
+        }
+        let Some(v) = self.buf.get_mut(u0..u0 + self.g.len()) else { return };
+        for (v, &g) in v.iter_mut().zip(&self.g) {
+            *v += delta * g;
+        }
+    }
+
+    /// Copy the coefficients of the window starting at slot p into `coeffs`.
+    #[inline(always)]
+    fn gather(&mut self, p: usize) {
+        let n = self.coeffs.len() * self.stride;
+        let (lo, hi) = self.buf.split_at(n);
+        let mut i = p + self.offset;
+        while i >= n {
+            i -= n;
+        }
+        for c in self.coeffs.iter_mut() {
+            *c = lo.get(i).copied().unwrap_or(0.0) + hi.get(i).copied().unwrap_or(0.0);
+            i += self.stride;
+            if i >= n {
+                i -= n;
+            }
+        }
+    }
+
+    /// Set the values to `d` (N of them).
+    fn set(&mut self, d: &[f64]) {
+        let (lo, hi) = self.buf.split_at_mut(d.len());
+        lo.copy_from_slice(d);
+        hi.fill(0.0);
+    }
+}
+
+/// `ext[i] = src[(i + shift) mod N]` (N = `src.len()`, `shift < N`).
+fn fill_cyclic(ext: &mut [f64], src: &[f64], shift: usize) {
+    let mut from = shift;
+    let mut rest = ext;
+    while !rest.is_empty() {
+        let Some(s) = src.get(from..) else { return };
+        let m = s.len().min(rest.len());
+        let (head, tail) = rest.split_at_mut(m);
+        head.copy_from_slice(&s[..m]);
+        rest = tail;
+        from = 0;
+    }
+}
+
+/// Sliding periodised multi-level DWT by rank-1 updates (see the module documentation).
+#[derive(Debug, Clone)]
+pub(crate) struct Rank1Dwt {
+    n: usize,
+    /// The ring: sample of absolute time t at slot t mod N (t counted from construction).
+    x: Vec<f64>,
+    /// Slot of the next sample (the oldest one once N are held).
+    slot: usize,
+    /// Whether the bands hold the transform of the ring (false after a reset until the next recomputation).
+    valid: bool,
+    /// Rank-1 updates since the last recomputation.
+    updates: usize,
+    /// Recompute once `updates` reaches this.
+    exact_every: usize,
+    /// Non-zero taps of dec_lo and dec_hi and the index of the first.
+    taps: [(Vec<f64>, usize); 2],
+    /// Detail bands of levels 1..=L, then the level-L approximation.
+    bands: Vec<Band>,
+    /// Scratch of the recomputation: the previous level's approximation (`cur`, `next`) and its extension.
+    cur: Vec<f64>,
+    next: Vec<f64>,
+    out: Vec<f64>,
+    ext: Vec<f64>,
+}
+
+impl Rank1Dwt {
+    /// For windows of `plan.signal_len()` = N samples of a periodisation plan of L levels with `2^L | N` (`None`
+    /// otherwise). Allocates; nothing later does.
+    pub(crate) fn new(plan: &Dwt) -> Option<Self> {
+        let n = plan.signal_len();
+        let levels = plan.levels();
+        if plan.mode() != Mode::Periodization || levels >= usize::BITS as usize || n > u32::MAX as usize {
+            return None;
+        }
+        if n < 2 || !n.is_multiple_of(1usize << levels) {
+            return None;
+        }
+        let w = plan.wavelet();
+        let o = w.filter_len() / 2;
+        let taps = [w.dec_lo(), w.dec_hi()].map(|h| {
+            let s = support(h);
+            (h[s.clone()].to_vec(), s.start)
+        });
+        let reach = |t: &(Vec<f64>, usize)| (t.1 + t.0.len()).saturating_sub(1);
+        let max_reach = (1usize << (levels - 1)) * reach(&taps[0]).max(reach(&taps[1]));
+        let band = |offset: usize, stride: usize| Band {
+            buf: vec![0.0; 2 * n + 4],
+            g: Vec::new(),
+            lo: 0,
+            len: n,
+            offset: offset % n,
+            stride,
+            coeffs: vec![0.0; n / stride],
+        };
+        let mut bands: Vec<Band> = (1..=levels).map(|j| band(o * ((1 << j) - 1), 1 << j)).collect();
+        bands.push(band(o * ((1 << levels) - 1), 1 << levels));
+        let mut r = Rank1Dwt {
+            n,
+            x: vec![0.0; n],
+            slot: 0,
+            valid: false,
+            updates: 0,
+            exact_every: EXACT_EVERY_WINDOWS * n,
+            taps,
+            bands,
+            cur: vec![0.0; n],
+            next: vec![0.0; n],
+            out: vec![0.0; n],
+            ext: vec![0.0; n + max_reach],
+        };
+        // The equivalent filters: the transform of a unit impulse in slot 0.
+        r.x[0] = 1.0;
+        r.recompute();
+        for b in &mut r.bands {
+            let values: Vec<f64> = (0..n).map(|u| b.buf[u] + b.buf[u + n]).collect();
+            (b.lo, b.len) = cyclic_support(&values);
+            b.g = (0..b.len.div_ceil(4) * 4).map(|i| if i < b.len { values[(b.lo + i) % n] } else { 0.0 }).collect();
+        }
+        r.x.fill(0.0);
+        r.recompute();
+        r.valid = false;
+        Some(r)
+    }
+
+    /// Take the next sample: the rank-1 update of every band (only stored while the bands are not valid).
+    #[inline]
+    pub(crate) fn push(&mut self, sample: f64) {
+        let p = self.slot;
+        let Some(old) = self.x.get_mut(p) else { return };
+        let delta = sample - *old;
+        *old = sample;
+        if self.valid {
+            if delta != 0.0 {
+                for b in &mut self.bands {
+                    b.add(p, delta);
+                }
+            }
+            self.updates += 1;
+        }
+        self.slot = if p + 1 == self.n { 0 } else { p + 1 };
+    }
+
+    /// Forget the bands (the samples are overwritten before the next full window).
+    pub(crate) fn reset(&mut self) {
+        self.valid = false;
+    }
+
+    /// Decompose the window of the last N samples pushed (which must all have been pushed since the last
+    /// [`Rank1Dwt::reset`]); read the result with [`Rank1Dwt::detail`] and [`Rank1Dwt::approx`].
+    #[inline]
+    pub(crate) fn forward(&mut self) {
+        if !self.valid || self.updates >= self.exact_every {
+            self.recompute();
+        }
+        let p = self.slot;
+        for b in &mut self.bands {
+            b.gather(p);
+        }
+    }
+
+    /// Recompute every band from the ring by the à trous recursion (the terms and order of `circular_dwt`:
+    /// each output starts at 0.0 and adds its tap products in ascending tap order, here one tap at a time over
+    /// all outputs).
+    fn recompute(&mut self) {
+        let n = self.n;
+        let levels = self.bands.len() - 1;
+        self.cur.copy_from_slice(&self.x);
+        for j in 1..=levels {
+            let dil = 1usize << (j - 1);
+            // ext[i] = A_(j−1)[(i − R) mod N], R the reach of the taps at this dilation
+            let r = dil * self.taps.iter().map(|t| (t.1 + t.0.len()).saturating_sub(1)).max().unwrap_or(0);
+            let Some(ext) = self.ext.get_mut(..n + r) else { return };
+            fill_cyclic(ext, &self.cur, (n - r % n) % n);
+            for (b, (h, m0)) in self.taps.iter().enumerate() {
+                let out = &mut self.out;
+                out.fill(0.0);
+                for (t, &c) in h.iter().enumerate() {
+                    // A_(j−1)[u − dil·(m0 + t)] = ext[u + R − dil·(m0 + t)]
+                    let at = r - dil * (m0 + t);
+                    let Some(e) = ext.get(at..at + n) else { return };
+                    for (o, &e) in out.iter_mut().zip(e) {
+                        *o += c * e;
+                    }
+                }
+                if b == 1 {
+                    self.bands[j - 1].set(out);
+                } else if j == levels {
+                    self.bands[levels].set(out);
+                } else {
+                    self.next.copy_from_slice(out);
+                }
+            }
+            std::mem::swap(&mut self.cur, &mut self.next);
+        }
+        self.valid = true;
+        self.updates = 0;
+    }
+
+    /// Ring slot of the oldest sample of the current window (congruent to its absolute start modulo N, hence
+    /// modulo `2^j` for every level j).
+    pub(crate) fn window_start(&self) -> usize {
+        self.slot
+    }
+
+    /// Detail coefficients of `level` (1 = finest) of the last window decomposed (empty outside the depth).
+    pub(crate) fn detail(&self, level: usize) -> &[f64] {
+        match level.checked_sub(1) {
+            Some(li) if li + 1 < self.bands.len() => &self.bands[li].coeffs,
+            _ => &[],
+        }
+    }
+
+    /// Coarsest approximation of the last window decomposed.
+    pub(crate) fn approx(&self) -> &[f64] {
+        self.bands.last().map_or(&[], |b| &b.coeffs)
+    }
+
+    /// Copy the last window's coefficients into `plan` (the plan given to [`Rank1Dwt::new`], or a clone).
+    pub(crate) fn write_to(&self, plan: &mut Dwt) {
+        for level in 1..self.bands.len() {
+            if let Some(d) = plan.detail_mut(level) {
+                let src = self.detail(level);
+                if src.len() == d.len() {
+                    d.copy_from_slice(src);
+                }
+            }
+        }
+        let a = self.approx();
+        if a.len() == plan.approx().len() {
+            plan.approx_mut().copy_from_slice(a);
+        }
+    }
+
+    /// Multiply-adds of one rank-1 update (the supports of the kept bands' equivalent filters).
+    #[cfg(test)]
+    pub(crate) fn update_terms(&self) -> Vec<usize> {
+        self.bands.iter().map(|b| b.len).collect()
+    }
+}
+
+/// The shortest cyclic arc `(start, len)` holding every non-zero of `g` (the complement of its longest cyclic
+/// run of zeros); `(0, g.len())` if none is zero.
+fn cyclic_support(g: &[f64]) -> (usize, usize) {
+    let n = g.len();
+    let Some(first_nz) = g.iter().position(|&v| v != 0.0) else { return (0, 0) };
+    // longest run of zeros, going round once starting just after a non-zero
+    let (mut best_len, mut best_end, mut run) = (0, first_nz, 0);
+    for i in 1..=n {
+        let k = (first_nz + i) % n;
+        if g[k] == 0.0 {
+            run += 1;
+        } else {
+            if run > best_len {
+                (best_len, best_end) = (run, k);
+            }
+            run = 0;
+        }
+    }
+    // the arc starts at the non-zero ending the longest zero run
+    (best_end, n - best_len)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wavelet::{Wavelet, WAVELET_NAMES};
+
+    fn xorshift(state: &mut u64) -> f64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        (*state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+
+    #[test]
+    fn cyclic_support_by_hand() {
+        assert_eq!(cyclic_support(&[0.0, 1.0, 2.0, 0.0, 0.0]), (1, 2));
+        assert_eq!(cyclic_support(&[3.0, 0.0, 0.0, 0.0, 5.0, 0.0]), (4, 3));
+        assert_eq!(cyclic_support(&[1.0, 2.0]), (0, 2));
+        assert_eq!(cyclic_support(&[0.0, 0.0]), (0, 0));
+    }
+
+    #[test]
+    fn default_configuration_update_terms() {
+        // rbio3.5 (dec_lo 4 taps, dec_hi 12), τ = 64: supports 1 + 11·2^(j−1) + 3·(2^(j−1) − 1) of the details
+        // (12, 26, 54, 110 → all 64) and 1 + 3·15 = 46 of the level-4 approximation.
+        let plan = Dwt::new(Wavelet::new("rbio3.5").unwrap(), Mode::Periodization, 64, 4).unwrap();
+        let r = Rank1Dwt::new(&plan).unwrap();
+        assert_eq!(r.update_terms(), [12, 26, 54, 64, 46]);
+    }
+
+    #[test]
+    fn refused_outside_periodisation_or_when_2_to_the_l_does_not_divide_n() {
+        let w = Wavelet::new("rbio3.5").unwrap();
+        assert!(Rank1Dwt::new(&Dwt::new(w.clone(), Mode::Periodization, 48, 4).unwrap()).is_some());
+        assert!(Rank1Dwt::new(&Dwt::new(w.clone(), Mode::Periodization, 48, 5).unwrap()).is_none());
+        assert!(Rank1Dwt::new(&Dwt::new(w.clone(), Mode::Periodization, 64, 7).unwrap()).is_none());
+        assert!(Rank1Dwt::new(&Dwt::new(w, Mode::Symmetric, 64, 2).unwrap()).is_none());
+    }
+
+    /// Right after a recomputation the coefficients are those of [`Dwt::forward`] bit for bit; in between
+    /// within rounding of them (a few ulps of max|x| times the filter gains).
+    #[test]
+    fn coefficients_equal_the_plan_bit_for_bit_after_recomputation_and_to_rounding_between() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for name in WAVELET_NAMES {
+            let w = Wavelet::new(name).unwrap();
+            for (n, levels) in [(4, 1), (4, 2), (8, 3), (12, 2), (16, 4), (24, 3), (48, 4), (64, 4), (64, 6)] {
+                let mut plan = Dwt::new(w.clone(), Mode::Periodization, n, levels).unwrap();
+                let mut reference = plan.clone();
+                let mut r = Rank1Dwt::new(&plan).unwrap();
+                let x: Vec<f64> = (0..4 * n + 70).map(|_| xorshift(&mut state) * 10.0).collect();
+                let mut filled = 0;
+                for (t, &v) in x.iter().enumerate() {
+                    if t == 2 * n + 5 {
+                        r.reset();
+                        filled = 0;
+                    }
+                    r.push(v);
+                    filled += 1;
+                    if filled >= n && t % 13 != 3 {
+                        let exact_now = !r.valid || r.updates >= r.exact_every;
+                        r.forward();
+                        r.write_to(&mut plan);
+                        reference.forward(&x[t + 1 - n..=t]).unwrap();
+                        let (got, want) = (plan.coefficients(), reference.coefficients());
+                        if exact_now {
+                            assert_eq!(got, want, "{name} n={n} L={levels} t={t}");
+                        } else {
+                            for (g, e) in got.iter().flatten().zip(want.iter().flatten()) {
+                                assert!((g - e).abs() < 1e-12, "{name} n={n} L={levels} t={t}: {g} vs {e}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// 100 000 updates of values ≈ 1e3 varying by 1e-3 (pseudorange double differences in m): the largest
+    /// difference to [`Dwt::forward`] stays at rounding level of the values (≈ 1e3 · 2⁻⁵² ≈ 2e-13 times the
+    /// gain of the band), with no growth along the run.
+    #[test]
+    fn no_drift_over_100000_updates_with_a_large_offset() {
+        let mut plan = Dwt::new(Wavelet::new("rbio3.5").unwrap(), Mode::Periodization, 64, 4).unwrap();
+        let mut reference = plan.clone();
+        let mut r = Rank1Dwt::new(&plan).unwrap();
+        let mut x = [0.0; 64];
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let (mut worst_first, mut worst_last) = (0.0f64, 0.0f64);
+        let total = 100_064usize;
+        for t in 0..total {
+            let v = 1234.5 + 0.3 * (t as f64 * 1e-3).sin() + 1e-3 * xorshift(&mut state);
+            r.push(v);
+            x[t % 64] = v;
+            if t >= 63 {
+                r.forward();
+                r.write_to(&mut plan);
+                let window: Vec<f64> = (0..64).map(|i| x[(t + 1 + i) % 64]).collect();
+                reference.forward(&window).unwrap();
+                let e = plan
+                    .coefficients()
+                    .iter()
+                    .flatten()
+                    .zip(reference.coefficients().iter().flatten())
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                if t < 10_000 {
+                    worst_first = worst_first.max(e);
+                } else if t >= total - 10_000 {
+                    worst_last = worst_last.max(e);
+                }
+            }
+        }
+        // ≤ 64 ulps of the largest band value (cA4 ≈ 4 · 1234.5 ≈ 5e3, ulp 9e-13)
+        let bound = 64.0 * f64::EPSILON * 5e3;
+        println!("worst |rank-1 − forward|: first 10k {worst_first:e}, last 10k {worst_last:e} (bound {bound:e})");
+        assert!(worst_first < bound && worst_last < bound, "{worst_first:e} {worst_last:e}");
+        assert!(worst_last < 4.0 * worst_first.max(f64::EPSILON * 5e3), "drift: {worst_first:e} → {worst_last:e}");
+    }
+}
