@@ -587,6 +587,52 @@ fn cholesky_small_column(
     Ok(())
 }
 
+/// Two Cholesky factorisations A = L Lᵀ of N × N matrices (N ≤ 8: the blocks of the sequential update) held
+/// in stack arrays, `a[j][i]` = entry (i, j), lower triangle read and overwritten: the operations of
+/// [`cholesky_small_column`] in the same order (column j loses L_jk L[j.., k] for k ascending, zero
+/// multipliers skipped, then the pivot check and the scaling by √d · (1/d)), so the same numbers, with the
+/// columns of the two interleaved as in [`cholesky_small_pair`]; the loops have constant trip counts and
+/// unroll. Results as for [`cholesky_small_pair`].
+#[inline(always)]
+pub(crate) fn cholesky_fixed_pair<const N: usize>(
+    a: &mut [[f64; N]; N],
+    b: &mut [[f64; N]; N],
+) -> (Result<(), usize>, Result<(), usize>) {
+    let (mut ra, mut rb) = (Ok(()), Ok(()));
+    for j in 0..N {
+        if ra.is_ok() {
+            ra = cholesky_fixed_column(a, j);
+        }
+        if rb.is_ok() {
+            rb = cholesky_fixed_column(b, j);
+        }
+    }
+    (ra, rb)
+}
+
+#[inline(always)]
+fn cholesky_fixed_column<const N: usize>(a: &mut [[f64; N]; N], j: usize) -> Result<(), usize> {
+    for k in 0..j {
+        let ljk = a[k][j];
+        if ljk != 0.0 {
+            for i in j..N {
+                a[j][i] -= ljk * a[k][i];
+            }
+        }
+    }
+    let d = a[j][j];
+    if !(d > 0.0) || !d.is_finite() {
+        return Err(j);
+    }
+    let (sq, rd) = (d.sqrt(), 1.0 / d);
+    a[j][j] = sq;
+    let inv = sq * rd;
+    for i in (j + 1)..N {
+        a[j][i] *= inv;
+    }
+    Ok(())
+}
+
 /// Lower triangle of D ← D − Y Yᵀ in place (D: n4 × n4, stride `ldd`; Y: n4 × r, stride `ldy`) in 4 × 4
 /// register blocks, k ascending, for n4 a multiple of 4: the caller pads n to n4 with rows (of D and Y)
 /// that are zero, and stay zero (0 − Σ 0·y). Entries above the diagonal inside the diagonal 4 × 4 blocks
@@ -776,6 +822,54 @@ mod tests {
             solve_lower(&l, n, n, &mut e);
             solve_lower_transpose(&l, n, n, &mut e);
             assert!((diag[i] - e[i]).abs() < 1e-12 * e[i].abs());
+        }
+    }
+
+    fn fixed_pair_matches_small_pair<const N: usize>(seed: u64) {
+        let a = spd(N, seed);
+        let b = spd(N, seed + 100);
+        let (mut la, mut lb) = (a.clone(), b.clone());
+        let (ra, rb) = cholesky_small_pair((&mut la, N, None), (&mut lb, N, None), N);
+        let mut fa = [[0.0f64; N]; N];
+        let mut fb = [[0.0f64; N]; N];
+        for j in 0..N {
+            for i in j..N {
+                fa[j][i] = a[i + j * N];
+                fb[j][i] = b[i + j * N];
+            }
+        }
+        let (sa, sb) = cholesky_fixed_pair(&mut fa, &mut fb);
+        assert_eq!((ra, rb), (sa, sb));
+        for j in 0..N {
+            for i in j..N {
+                assert_eq!(fa[j][i].to_bits(), la[i + j * N].to_bits(), "N {N} ({i},{j})");
+                assert_eq!(fb[j][i].to_bits(), lb[i + j * N].to_bits(), "N {N} ({i},{j})");
+            }
+        }
+        // A pivot that fails stops that factorisation at the same column, not the other.
+        let mut bad = fa;
+        bad[0][0] = f64::NAN;
+        let mut good = [[0.0f64; N]; N];
+        for j in 0..N {
+            for i in j..N {
+                good[j][i] = b[i + j * N];
+            }
+        }
+        let (e, ok) = cholesky_fixed_pair(&mut bad, &mut good);
+        assert_eq!((e, ok), (Err(0), Ok(())));
+    }
+
+    #[test]
+    fn cholesky_fixed_pair_is_bit_identical_to_the_small_pair() {
+        for seed in 0..20 {
+            fixed_pair_matches_small_pair::<1>(seed);
+            fixed_pair_matches_small_pair::<2>(seed);
+            fixed_pair_matches_small_pair::<3>(seed);
+            fixed_pair_matches_small_pair::<4>(seed);
+            fixed_pair_matches_small_pair::<5>(seed);
+            fixed_pair_matches_small_pair::<6>(seed);
+            fixed_pair_matches_small_pair::<7>(seed);
+            fixed_pair_matches_small_pair::<8>(seed);
         }
     }
 

@@ -29,7 +29,8 @@ use crate::dense::pad4;
 use crate::dense::Buf;
 use crate::error::{KalmanError, Result};
 use crate::kernels::{
-    axpy_add, axpy_sub, cholesky_small_pair, dot, mirror_lower, scale, scale_copy, solve_lower, syrk4_sub_lower,
+    axpy_add, axpy_sub, cholesky_fixed_pair, cholesky_small_pair, dot, mirror_lower, scale, scale_copy, solve_lower,
+    syrk4_sub_lower,
 };
 use crate::sparse::RowSparse;
 
@@ -178,11 +179,22 @@ pub(crate) fn update_sequential(
 }
 
 /// Factorises R_b (check) and S_b (in `sc.sb`, in place); maps failures to the errors of the batch form.
+/// Blocks of ≤ 8 rows go through [`cholesky_fixed_pair`] on stack copies (the same numbers as
+/// [`cholesky_small_pair`], ≈ 5× fewer instructions at m_b = 6; R_b's factor is not kept, only checked).
 #[inline(always)]
 fn factor_pair(sc: &mut SeqScratch, mb: usize, s: usize, m: usize, (rb, ldr): (&[f64], usize)) -> Result<()> {
     let lds = sc.sb.rows_max();
-    let (r_ok, s_ok) =
-        cholesky_small_pair((sc.lrb.as_mut_slice(), lds, Some((rb, ldr))), (sc.sb.as_mut_slice(), lds, None), mb);
+    let (r_ok, s_ok) = match mb {
+        1 => factor_fixed::<1>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        2 => factor_fixed::<2>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        3 => factor_fixed::<3>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        4 => factor_fixed::<4>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        5 => factor_fixed::<5>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        6 => factor_fixed::<6>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        7 => factor_fixed::<7>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        8 => factor_fixed::<8>(sc.sb.as_mut_slice(), lds, (rb, ldr)),
+        _ => cholesky_small_pair((sc.lrb.as_mut_slice(), lds, Some((rb, ldr))), (sc.sb.as_mut_slice(), lds, None), mb),
+    };
     r_ok.map_err(|pivot| KalmanError::NotPositiveDefinite {
         matrix: "measurement covariance R",
         pivot: s + pivot,
@@ -193,6 +205,32 @@ fn factor_pair(sc: &mut SeqScratch, mb: usize, s: usize, m: usize, (rb, ldr): (&
         pivot: s + pivot,
         dim: m,
     })
+}
+
+/// [`factor_pair`] for m_b = N ≤ 8: the lower triangles of R_b (at `rb`, stride `ldr`) and S_b (at `sd`,
+/// stride `lds`) copied to the stack, factorised, L_b written back over S_b.
+#[inline(always)]
+fn factor_fixed<const N: usize>(
+    sd: &mut [f64],
+    lds: usize,
+    (rb, ldr): (&[f64], usize),
+) -> (core::result::Result<(), usize>, core::result::Result<(), usize>) {
+    assert!((N - 1) * (lds + 1) < sd.len() && (N - 1) * (ldr + 1) < rb.len(), "factor_fixed: out of bounds");
+    let mut r = [[0.0f64; N]; N];
+    let mut a = [[0.0f64; N]; N];
+    for j in 0..N {
+        for i in j..N {
+            r[j][i] = rb[i + j * ldr];
+            a[j][i] = sd[i + j * lds];
+        }
+    }
+    let out = cholesky_fixed_pair(&mut r, &mut a);
+    for j in 0..N {
+        for i in j..N {
+            sd[i + j * lds] = a[j][i];
+        }
+    }
+    out
 }
 
 /// One block in the row form; returns z_bᵀ z_b. `sc.z` holds ṽ_b on entry.
