@@ -28,7 +28,8 @@
 //! nonzeros of H with hand-written kernels (AVX2 when available, identical results), 9-satellite L1+L2 in
 //! ≈ 7.6 µs including the model fill (was ≈ 20 µs); LAMBDA for 16 ambiguities ≈ 9 µs (was ≈ 16 µs),
 //! bit-identical to the previous solver. On the engine's UPC L1+L2 epochs (README, second round) the update
-//! and resolve path went from ≈ 254 000 to ≈ 188 000 instructions per epoch.
+//! and resolve path went from ≈ 254 000 to ≈ 188 000 instructions per epoch, then (third round: P̌ on
+//! request, Q_â in one pass, fixed-size factorisations of the R blocks) to ≈ 171 000.
 //!
 //! ```
 //! use rtkwave_kalman::*;

@@ -17,6 +17,15 @@
 //! [`KalmanFilter::hold`] (fix-and-hold: the fixed DD values enter as pseudo-measurements D x = ǎ with
 //! variance [`AmbiguityConfig::hold_variance_cycles2`], RTKLIB `holdamb()`, VAR_HOLDAMB = 0.001 cycle²).
 //!
+//! # What is computed when
+//!
+//! Q_â is formed in one pass over its lower triangle straight from P; P Dᵀ only once a fix is accepted. The
+//! fixed solution computes eagerly what an engine reads every epoch, x̌ and the 3 × 3 position block of P̌
+//! ([`FixOutput::fixed_position_covariance_m2`]); the full P̌ is computed on the first
+//! [`FixOutput::fixed_covariance`] call after a fix, with the same numbers (no allocation). On the UPC
+//! L1+L2 epochs this took the resolve step from 96 300 to 87 200 instructions (fixed solution 16 500 →
+//! 11 200, Q_â and bookkeeping 8 600 → 4 700; LAMBDA 71 300 unchanged; README, third round).
+//!
 //! # Partial ambiguity resolution
 //!
 //! With [`PartialFixing::DropLowestPriority`] (caller's priority, e.g. elevation) or

@@ -22,6 +22,11 @@
 //! Yᵀ Y = P[:, T] C̃ᵀ C̃ P[T, :] = Y'ᵀ Y' with Y' = R_t P[T, :] (t × n), and Δx += Y'ᵀ w with w the first
 //! t entries of Qᵀ z_b. The downdate then costs n² t/2 instead of n² m_b/2.
 //!
+//! Blocks of ≤ 8 rows (all of them: larger blocks take the batch form) factorise R_b and S_b on stack arrays
+//! with constant trip counts ([`crate::kernels::cholesky_fixed_pair`], the same numbers as the slice
+//! version): on the engine's epoch (4 blocks of 6) 14 700 → 7 600 instructions per update for the eight
+//! factorisations, the update 67 500 → 60 400 (`examples/profile.rs engine_update` − `engine_fill`).
+//!
 //! Every block's R_b is factorised too (R must be positive definite: R is iff every R_b is). P is kept
 //! exactly symmetric (lower triangle computed, mirrored after each block).
 
