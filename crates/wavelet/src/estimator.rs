@@ -18,7 +18,15 @@
 //!
 //! The result is that of "forward DWT of the window, thresholds, inverse DWT, newest sample", but computed as:
 //!
-//! * forward, periodisation with an even τ (the default): `CircularDwt` (private module `circular_dwt`) keeps
+//! * forward, periodisation with `2^L | τ` (the default configuration), [`FastPath::RankOne`]: `Rank1Dwt`
+//!   (private module `rank1_dwt`) keeps each detail band and the level-L approximation of the circular
+//!   undecimated transform of the window's ring; a new sample changes them by `(x_new − x_old) · G_j`, one
+//!   contiguous multiply-add slice per band (202 multiply-adds at rbio3.5, τ = 64, 4 levels), and the window's
+//!   coefficients are read on a stride-2^j grid. The bands are recomputed exactly every 4 τ updates and after a
+//!   reset. The medians come from one counting pass around the last median of the same level and phase and a
+//!   short scan (`PivotMedian`, private module `pivot_median`; exact order statistics of the values);
+//! * forward, periodisation with an even τ otherwise, or any even τ with [`SlidingEstimator::new_exact`]
+//!   ([`FastPath::Circular`]): `CircularDwt` (private module `circular_dwt`) keeps
 //!   each level's coefficients per phase `s mod 2^j` of the window start; the window `2^j` samples later shares
 //!   every coefficient whose inputs miss the new samples (shifted by one), so only the others are recomputed,
 //!   two or four neighbouring outputs per packed dot product (rbio3.5, τ = 64, 4 levels: 25 of 60 detail and 12
@@ -27,7 +35,7 @@
 //! * forward, other modes: [`SlidingDwt`] reads every coefficient whose inputs lie inside the window from
 //!   undecimated streams extended by one value per band and level per sample, and computes from the window only
 //!   the few near its edges, over an extension built by a precomputed gather; bit-identical as well;
-//! * thresholds: the MAD median of each level from `RunningMad` (private module `running_mad`): the shared
+//! * thresholds, exact paths: the MAD median of each level from `RunningMad` (private module `running_mad`): the shared
 //!   detail coefficients are kept sorted per phase (one replacement per window), the few others are sorted
 //!   apart, and the middle ranks of the union are found by bisection; the thresholds are then applied only to
 //!   the coefficients the inverse form reads (and counted on the finest band for the summary); the full band is
@@ -35,15 +43,31 @@
 //! * inverse: only the newest sample (or the linear extrapolation), a fixed sparse linear form of the
 //!   thresholded coefficients ([`PointSynthesis`], 20 terms in that configuration) instead of the full inverse.
 //!
-//! [`SlidingEstimator::push_full_inverse`] keeps the full computation; `tests/fast_estimate.rs` checks the two
-//! agree to 1e-12 × (1 + max|x|) for every wavelet, boundary mode, window mode, rule, τ ∈ {4 … 64} and depth
-//! (observed: ≤ 4.6e-14), and the threshold summaries bit for bit.
+//! [`SlidingEstimator::push_full_inverse`] keeps the full computation; `tests/fast_estimate.rs` checks:
+//!
+//! * exact paths ([`FastPath::Circular`], [`FastPath::Streams`]): estimates within 1e-12 × (1 + max|x|) of the
+//!   full computation for every wavelet, boundary mode, window mode, rule, τ ∈ {4 … 64} and depth (observed:
+//!   ≤ 4.6e-14), threshold summaries bit for bit;
+//! * the rank-1 path ([`FastPath::RankOne`]) is exact to rounding, not bit-identical. Its contract: the
+//!   estimate within 1e-12 × (1 + max|x|) of the full computation; σ and λ of the summary within 1e-12
+//!   relative plus the coefficients' own rounding floor 1e-13 × (1 + max|x|) (which matters only when a
+//!   window's offset dwarfs its variations: at 1e3 ± 1e-3, σ differs by ≈ 2e-9 relative, 2e-12 absolute);
+//!   the zeroed count exact — except in windows where some thresholded coefficient of the full computation lies
+//!   within 1e-9 × (1 + max|x|) of its λ, where rounding may put it on the other side (a hard rule's estimate
+//!   jumps there; either rule's count may differ). Observed over all wavelets, τ ∈ {4 … 64} and depths with
+//!   `2^L | τ` (3 300 configurations, 40 700 estimates): estimate ≤ 1.3e-15 × (1 + max|x|), σ and λ ≤ 1.2e-14
+//!   relative, no window near a threshold; over 100 000 updates of values ≈ 1234.5 varying by
+//!   ≈ 1e-3 (pseudorange-like, with gaps), default configuration, soft and hard, paper and causal: estimate
+//!   ≤ 3.5e-15 × (1 + max|x|), σ 2.2e-9 relative (2e-12 absolute, under the floor), no drift, 811 of ≈ 99 750 windows within the 1e-9 margin (skipped).
 //!
 //! Instructions per update (valgrind callgrind: total of `examples/push_count.rs` with 10 000 updates minus
 //! that with 0, divided by 10 000, so ≈ 100 instructions of the example's own sample generation included;
 //! "full" = the full forward + inverse of commit 13235af, "streams" = commit 3c33ed9 (streams, point form,
 //! selection medians), "incremental" = commit ad3e6c3 (incremental medians, lazy thresholds, gathered
-//! extension), "now" = circular per-phase forward under periodisation, medians by bisection):
+//! extension), "now" = circular per-phase forward under periodisation, medians by bisection — the exact path,
+//! [`SlidingEstimator::new_exact`]; "rank-1" = [`FastPath::RankOne`], the default of [`SlidingEstimator::new`]
+//! where `2^L | τ`, on a CPU with AVX2 — the update loops are compiled for it when detected; with SSE2 only
+//! ≈ 250 more at τ = 64; "—": 2^L does not divide τ, the exact path is used):
 //!
 //! | configuration                                                  | τ = 4  | 8      | 16     | 32     | 64     |
 //! |----------------------------------------------------------------|--------|--------|--------|--------|--------|
@@ -51,19 +75,23 @@
 //! | same, streams                                                  | 4 337  | 5 223  | 6 791  | 9 302  | 12 556 |
 //! | same, incremental                                              | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
 //! | same, now                                                      | 3 677  | 3 687  | 4 103  | 4 750  | 5 571  |
+//! | same, rank-1                                                   | —      | —      | 2 224  | 2 855  | 3 885  |
 //! | paper rule (bior3.5, 1 level, periodization, hard), full       | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
 //! | same, streams                                                  | 1 719  | 2 333  | 3 027  | 3 976  | 5 034  |
 //! | same, incremental                                              | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
 //! | same, now                                                      | 1 170  | 1 451  | 1 770  | 1 811  | 1 920  |
+//! | same, rank-1                                                   | 992    | 1 099  | 1 349  | 1 513  | 1 955  |
 //! | default but symmetric boundary, full                           | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
 //! | same, streams                                                  | 14 663 | 15 219 | 18 718 | 21 254 | 24 417 |
 //! | same, incremental                                              | 8 022  | 8 392  | 9 655  | 11 385 | 13 599 |
 //! | same, now                                                      | 7 258  | 7 545  | 8 662  | 10 171 | 12 003 |
 //!
 //! The causal/hold form costs the same as the paper form (± 10 instructions). What remains in the default
-//! configuration at τ = 64 (of ≈ 5 570): the forward transform ≈ 47 % (the packed dot products ≈ 1 550, ring
-//! writes and per-level bookkeeping the rest), the MAD medians ≈ 30 % (per-level set-up, the edge sorts, the
-//! sorted-phase replacement), the newest-sample form ≈ 9 %, the thresholds and summary the rest.
+//! configuration at τ = 64 on the rank-1 path (of ≈ 3 890): the MAD medians ≈ 1 350 (counting pass and scan
+//! over 32 + 16 values, insertion sorts of 8 + 4), the rank-1 updates ≈ 450, the strided reads of the 60 + 4
+//! coefficients ≈ 250, the newest-sample form ≈ 430, the exact recomputation ≈ 75 amortised, thresholds,
+//! summary and call overhead the rest. (Exact path, of ≈ 5 570: forward ≈ 47 %, medians ≈ 30 %, newest-sample
+//! form ≈ 9 %.)
 
 use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;
@@ -246,7 +274,14 @@ impl SlidingEstimator {
         let lens: Vec<usize> = (1..=mad_levels).map(|l| plan.detail(l).map_or(0, <[f64]>::len)).collect();
         let rank1 = if rank_one { Rank1Dwt::new(&plan) } else { None };
         let fast = match (rank1, CircularDwt::new(&plan)) {
-            (Some(r1), _) => Fast::Rank1 { r1, medians: PivotMedian::new(mad_levels, longest) },
+            (Some(mut r1), _) => {
+                // the point form reads few of a long approximation band (one level: ≈ F/2 of τ/2)
+                let ks: Vec<usize> = point.approx_indices().collect();
+                if 4 * ks.len() < plan.approx().len() {
+                    r1.approx_only(ks);
+                }
+                Fast::Rank1 { r1, medians: PivotMedian::new(mad_levels, longest) }
+            }
             (None, Some(circ)) => {
                 let interiors: Vec<_> = (1..=mad_levels).map(|l| circ.detail_interior(l)).collect();
                 Fast::Circular { circ, mad: RunningMad::new(&interiors, &lens) }

@@ -7,7 +7,7 @@
 //! buffer. When the pivot is far (the first window, a jump in the noise level: more than [`NEAR`] values away) a
 //! selection over the whole band is made instead (`select_nth_unstable_by`, as [`crate::median_abs`]). Either
 //! way the result is the exact order statistics of the values, so [`crate::median_abs`]'s bit for bit (tested):
-//! the pivot only decides the work.
+//! the pivot only decides the work. Bands of at most [`SMALL`] values are sorted outright.
 
 /// Largest number of values between the pivot and a middle rank handled by the scan.
 const NEAR: usize = 4;
@@ -50,6 +50,9 @@ fn median_abs_near(d: &[f64], pivot: f64, scratch: &mut [f64]) -> f64 {
     if n == 0 {
         return 0.0;
     }
+    if n <= SMALL {
+        return median_small(d);
+    }
     let mut c = 0usize;
     for (o, v) in a.iter_mut().zip(d) {
         *o = v.abs();
@@ -81,6 +84,31 @@ fn median_abs_near(d: &[f64], pivot: f64, scratch: &mut [f64]) -> f64 {
         upper
     } else {
         0.5 * (lower + upper)
+    }
+}
+
+/// Bands of at most this many coefficients are sorted outright (insertion sort, no pivot).
+const SMALL: usize = 8;
+
+/// `median(|d|)` of at most [`SMALL`] values by insertion sort.
+fn median_small(d: &[f64]) -> f64 {
+    // keys: the bits of |d|, whose integer order is `f64::total_cmp`'s
+    let n = d.len().min(SMALL);
+    let mut a = [0u64; SMALL];
+    for (i, v) in d.iter().take(n).enumerate() {
+        let v = v.abs().to_bits();
+        let mut j = i;
+        while j > 0 && a[j - 1] > v {
+            a[j] = a[j - 1];
+            j -= 1;
+        }
+        a[j] = v;
+    }
+    let at = |i: usize| f64::from_bits(a[i]);
+    if n % 2 == 1 {
+        at(n / 2)
+    } else {
+        0.5 * (at(n / 2 - 1) + at(n / 2))
     }
 }
 

@@ -117,6 +117,11 @@ impl PointSynthesis {
         sum
     }
 
+    /// Indices of the coarsest approximation the form reads (ascending).
+    pub(crate) fn approx_indices(&self) -> impl Iterator<Item = usize> + '_ {
+        self.approx.iter().map(|&(i, _)| i)
+    }
+
     /// Number of coefficients the form reads (its cost in multiply-adds).
     pub fn terms(&self) -> usize {
         self.approx.len() + self.details.iter().map(Vec::len).sum::<usize>()

@@ -17,15 +17,19 @@
 //! one multiply-add per ring position that `G_j` reaches: `G_j` is stored twice (length 2N) so that the update is
 //! at most two contiguous slices, which the compiler vectorises. For rbio3.5, τ = 64 and four levels the
 //! supports are 12, 26, 54 and 64 (all) of the details and 46 of the approximation: 202 multiply-adds per
-//! update, against ≈ 350 (and far more bookkeeping) for the exact per-phase recomputation of `circular_dwt`.
-//! Only the bands the estimator reads are kept: the L detail bands and the level-L approximation.
+//! update, against ≈ 350 (and far more bookkeeping) for the exact per-phase recomputation of `circular_dwt`;
+//! on a CPU with AVX2 (detected at construction) the loops are compiled for it, separate multiply and add as
+//! in the baseline loop, so the bits do not depend on the CPU. Only the bands the estimator reads are kept:
+//! the L detail bands and the level-L approximation (and of the latter, when the newest-sample form reads few
+//! of a long band, only those are read out).
 //!
 //! ## Rounding, drift and the exact recomputation
 //!
 //! The updated values differ from the direct computation by rounding only, and that difference would
 //! accumulate (a random walk of `ε · |D_j|` per update). The bands are therefore recomputed from the ring by
-//! the à trous recursion above every [`EXACT_EVERY_WINDOWS`] · N updates (amortised: ≈ 4 000 multiply-adds per
-//! recomputation at the default configuration, ≈ 60 per update), and at the first window after a
+//! the à trous recursion above every [`EXACT_EVERY_WINDOWS`] · N updates (one tap at a time over all N
+//! outputs, vectorised: ≈ 4 100 multiply-adds per recomputation at the default configuration, ≈ 16 per
+//! update amortised), and at the first window after a
 //! [`Rank1Dwt::reset`] (samples arriving before the window is full are only stored). A recomputed band's terms
 //! are those of the exact path in the same order, so right after a recomputation the coefficients equal
 //! [`Dwt::forward`]'s bit for bit (tested); in between they are exact to rounding: within a few ulps of
@@ -36,7 +40,7 @@ use crate::mode::Mode;
 use crate::multilevel::Dwt;
 
 /// The bands are recomputed from the ring every this many whole windows of updates.
-pub(crate) const EXACT_EVERY_WINDOWS: usize = 1;
+pub(crate) const EXACT_EVERY_WINDOWS: usize = 4;
 
 /// One kept band: its values, its equivalent filter and where the window's coefficients sit.
 ///
@@ -74,22 +78,40 @@ impl Band {
         }
     }
 
-    /// Copy the coefficients of the window starting at slot p into `coeffs`.
+    /// Copy the coefficients of the window starting at slot p into `coeffs`: positions `b, b + stride, …` up to
+    /// N, then on from the wrapped position.
     #[inline(always)]
     fn gather(&mut self, p: usize) {
-        let n = self.coeffs.len() * self.stride;
+        let (stride, m) = (self.stride, self.coeffs.len());
+        let n = m * stride;
         let (lo, hi) = self.buf.split_at(n);
-        let mut i = p + self.offset;
-        while i >= n {
+        let mut b = p + self.offset;
+        while b >= n {
+            b -= n;
+        }
+        let k1 = (n - b).div_ceil(stride).min(m);
+        let (first, second) = self.coeffs.split_at_mut(k1);
+        let mut i = b;
+        for c in first {
+            *c = lo[i] + hi[i];
+            i += stride;
+        }
+        let mut i = i.saturating_sub(n);
+        for c in second {
+            *c = lo[i] + hi[i];
+            i += stride;
+        }
+    }
+
+    /// Coefficient k of the window starting at slot p.
+    #[inline(always)]
+    fn value(&self, p: usize, k: usize) -> f64 {
+        let n = self.coeffs.len() * self.stride;
+        let mut i = p + self.offset + self.stride * k;
+        while i >= n && n > 0 {
             i -= n;
         }
-        for c in self.coeffs.iter_mut() {
-            *c = lo.get(i).copied().unwrap_or(0.0) + hi.get(i).copied().unwrap_or(0.0);
-            i += self.stride;
-            if i >= n {
-                i -= n;
-            }
-        }
+        self.buf.get(i).copied().unwrap_or(0.0) + self.buf.get(i + n).copied().unwrap_or(0.0)
     }
 
     /// Set the values to `d` (N of them).
@@ -98,6 +120,22 @@ impl Band {
         lo.copy_from_slice(d);
         hi.fill(0.0);
     }
+}
+
+/// The rank-1 update of every band.
+#[inline(always)]
+fn add_all(bands: &mut [Band], p: usize, delta: f64) {
+    for b in bands {
+        b.add(p, delta);
+    }
+}
+
+/// [`add_all`] compiled for AVX2 (four lanes instead of two; separate multiply and add as in [`add_all`], no
+/// fused multiply-add, so the result is the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn add_all_avx2(bands: &mut [Band], p: usize, delta: f64) {
+    add_all(bands, p, delta);
 }
 
 /// `ext[i] = src[(i + shift) mod N]` (N = `src.len()`, `shift < N`).
@@ -128,6 +166,11 @@ pub(crate) struct Rank1Dwt {
     updates: usize,
     /// Recompute once `updates` reaches this.
     exact_every: usize,
+    /// The approximation coefficients [`Rank1Dwt::forward`] computes (`None`: all).
+    approx_needed: Option<Vec<usize>>,
+    /// Whether the CPU has AVX2 (the update loops are then compiled for it).
+    #[cfg(target_arch = "x86_64")]
+    avx2: bool,
     /// Non-zero taps of dec_lo and dec_hi and the index of the first.
     taps: [(Vec<f64>, usize); 2],
     /// Detail bands of levels 1..=L, then the level-L approximation.
@@ -177,6 +220,9 @@ impl Rank1Dwt {
             valid: false,
             updates: 0,
             exact_every: EXACT_EVERY_WINDOWS * n,
+            approx_needed: None,
+            #[cfg(target_arch = "x86_64")]
+            avx2: std::arch::is_x86_feature_detected!("avx2"),
             taps,
             bands,
             cur: vec![0.0; n],
@@ -207,9 +253,15 @@ impl Rank1Dwt {
         *old = sample;
         if self.valid {
             if delta != 0.0 {
-                for b in &mut self.bands {
-                    b.add(p, delta);
+                #[cfg(target_arch = "x86_64")]
+                if self.avx2 {
+                    // SAFETY: the CPU supports AVX2 (checked in `new`).
+                    unsafe { add_all_avx2(&mut self.bands, p, delta) };
+                } else {
+                    add_all(&mut self.bands, p, delta);
                 }
+                #[cfg(not(target_arch = "x86_64"))]
+                add_all(&mut self.bands, p, delta);
             }
             self.updates += 1;
         }
@@ -229,9 +281,28 @@ impl Rank1Dwt {
             self.recompute();
         }
         let p = self.slot;
-        for b in &mut self.bands {
+        let Some((approx, details)) = self.bands.split_last_mut() else { return };
+        for b in details {
             b.gather(p);
         }
+        // only the approximation coefficients the caller reads (all by default)
+        match &self.approx_needed {
+            None => approx.gather(p),
+            Some(ks) => {
+                for &k in ks {
+                    let v = approx.value(p, k);
+                    if let Some(c) = approx.coeffs.get_mut(k) {
+                        *c = v;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Let [`Rank1Dwt::forward`] compute only the approximation coefficients `ks` ([`Rank1Dwt::approx`] is then
+    /// valid at those indices only; [`Rank1Dwt::write_to`] still writes them all).
+    pub(crate) fn approx_only(&mut self, ks: Vec<usize>) {
+        self.approx_needed = Some(ks);
     }
 
     /// Recompute every band from the ring by the à trous recursion (the terms and order of `circular_dwt`:
@@ -301,9 +372,11 @@ impl Rank1Dwt {
                 }
             }
         }
-        let a = self.approx();
-        if a.len() == plan.approx().len() {
-            plan.approx_mut().copy_from_slice(a);
+        if let Some(b) = self.bands.last() {
+            let p = self.slot;
+            for (k, a) in plan.approx_mut().iter_mut().enumerate().take(b.coeffs.len()) {
+                *a = b.value(p, k);
+            }
         }
     }
 
