@@ -58,7 +58,8 @@
 //!   `2^L | τ` (3 300 configurations, 40 700 estimates): estimate ≤ 1.3e-15 × (1 + max|x|), σ and λ ≤ 1.2e-14
 //!   relative, no window near a threshold; over 100 000 updates of values ≈ 1234.5 varying by
 //!   ≈ 1e-3 (pseudorange-like, with gaps), default configuration, soft and hard, paper and causal: estimate
-//!   ≤ 3.5e-15 × (1 + max|x|), σ 2.2e-9 relative (2e-12 absolute, under the floor), no drift, 811 of ≈ 99 750 windows within the 1e-9 margin (skipped).
+//!   ≤ 3.5e-15 × (1 + max|x|), σ 2.2e-9 relative (2e-12 absolute, under the floor), no drift, 811 of
+//!   ≈ 99 750 windows within the 1e-9 margin (skipped).
 //!
 //! Instructions per update (valgrind callgrind: total of `examples/push_count.rs` with 10 000 updates minus
 //! that with 0, divided by 10 000, so ≈ 100 instructions of the example's own sample generation included;
@@ -67,7 +68,7 @@
 //! extension), "now" = circular per-phase forward under periodisation, medians by bisection — the exact path,
 //! [`SlidingEstimator::new_exact`]; "rank-1" = [`FastPath::RankOne`], the default of [`SlidingEstimator::new`]
 //! where `2^L | τ`, on a CPU with AVX2 — the update loops are compiled for it when detected; with SSE2 only
-//! ≈ 250 more at τ = 64; "—": 2^L does not divide τ, the exact path is used):
+//! the 2-lane loops cost ≈ 400 more at τ = 64; "—": 2^L does not divide τ, the exact path is used):
 //!
 //! | configuration                                                  | τ = 4  | 8      | 16     | 32     | 64     |
 //! |----------------------------------------------------------------|--------|--------|--------|--------|--------|
