@@ -8,6 +8,8 @@
 //! engines lose every series at a reference change). A series restarts after a cycle slip on its satellite
 //! (phase only) or a gap of one epoch or more.
 
+use std::collections::VecDeque;
+
 use crate::config::MultipathConfig;
 use rtkwave_core::SatId;
 use rtkwave_differencing::{DdEpoch, DdKind, FreqId};
@@ -35,8 +37,9 @@ pub struct SeriesKey {
 struct Series {
     key: SeriesKey,
     estimator: SlidingEstimator,
-    /// Recent residuals against the current reference, oldest first: (epoch counter, m).
-    history: Vec<(u64, f64)>,
+    /// Recent residuals against the current reference, oldest first: (epoch counter, m); at most 2τ (a ring:
+    /// dropping the oldest is O(1), not a 2τ-entry shift).
+    history: VecDeque<(u64, f64)>,
     /// Epoch counter of the last sample.
     last_epoch: u64,
     /// The estimate made at `last_epoch` (0 until the window is full).
@@ -98,7 +101,7 @@ impl MultipathCorrector {
             .map(|_| Series {
                 key: SeriesKey { sat: SatId::gps(0), freq: FreqId::GPS_L1, kind: DdKind::Phase },
                 estimator: estimator.clone(),
-                history: Vec::with_capacity(2 * config.window + 1),
+                history: VecDeque::with_capacity(2 * config.window + 1),
                 last_epoch: 0,
                 last_estimate_m: 0.0,
             })
@@ -133,7 +136,7 @@ impl MultipathCorrector {
             return;
         };
         self.scratch.clear();
-        self.scratch.extend_from_slice(&self.series[pivot].history);
+        self.scratch.extend(self.series[pivot].history.iter().copied());
         let pivot_hist = std::mem::take(&mut self.scratch);
         for s in self.series.iter_mut().filter(|s| s.key.freq == freq && s.key.kind == kind) {
             if s.key.sat == new {
@@ -155,7 +158,7 @@ impl MultipathCorrector {
             // Refill the window from the history (the estimates of past epochs are not needed).
             let start = s.history.len().saturating_sub(self.window);
             s.last_estimate_m = 0.0;
-            for &(_, v) in &s.history[start..] {
+            for &(_, v) in s.history.range(start..) {
                 s.last_estimate_m = s.estimator.push(v).unwrap_or(0.0);
             }
         }
@@ -183,7 +186,7 @@ impl MultipathCorrector {
                     self.series.push(Series {
                         key,
                         estimator,
-                        history: Vec::with_capacity(2 * self.window + 1),
+                        history: VecDeque::with_capacity(2 * self.window + 1),
                         last_epoch: epoch,
                         last_estimate_m: 0.0,
                     });
@@ -199,9 +202,9 @@ impl MultipathCorrector {
         }
         s.last_epoch = epoch;
         if s.history.len() >= 2 * self.window {
-            s.history.remove(0);
+            s.history.pop_front();
         }
-        s.history.push((epoch, residual_m));
+        s.history.push_back((epoch, residual_m));
         s.last_estimate_m = s.estimator.push(residual_m).unwrap_or(0.0);
         s.last_estimate_m
     }
