@@ -30,7 +30,7 @@ use rtkwave_core::{Ecef, EpochFlag, ObsCode, ObsEpoch, SatId, SatObs};
 
 use crate::config::{DdConfig, MaskAt, SignalSpec};
 use crate::epoch::{DdEpoch, DdGroup, DdObs, ReferenceChange, SatStatus, SdObs};
-use crate::geometry::{estimate_clock_s, ReceiverFrame, SatGeometry};
+use crate::geometry::{emitted, estimate_clock_s, ReceiverFrame, SatGeometry};
 use crate::ids::{DdKind, FreqId, PairId};
 use crate::obs_scan::{common_phase_code, Common, RankTables, SatScan};
 use crate::reference::{choose_reference, Candidate};
@@ -593,6 +593,8 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
     out.clear();
     obs_index.clear();
     sin_el.clear();
+    // Step 1 for every satellite, then steps 2 and the angles for all of them (`ReceiverFrame::finish_all`):
+    // the same results as `satellite_with` one satellite at a time, computed in an order the CPU overlaps.
     for (i, so) in epoch.sats.iter().enumerate() {
         let pr = config
             .signals
@@ -601,13 +603,21 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
             .find_map(|s| so.find(b'C', s.freq.band, &s.code_attributes).map(|(_, v)| v.value))
             .filter(|v| v.is_finite() && *v > 0.0);
         if let Some(pr) = pr {
-            if let Some(g) = frame.satellite_with(source, so.sat, epoch.time, pr, t_select, with_azimuth) {
+            if let Some(g) = emitted(source, so.sat, epoch.time, pr, t_select) {
                 out.push(g);
                 obs_index.push(i);
-                sin_el.push(f64::NAN);
             }
         }
     }
+    let mut w = 0;
+    frame.finish_all(out, with_azimuth, |i, kept| {
+        if kept {
+            obs_index[w] = obs_index[i];
+            w += 1;
+        }
+    });
+    obs_index.truncate(w);
+    sin_el.resize(w, f64::NAN);
 }
 
 /// R = D Q_SD Dᵀ per group (module docs), zero between groups. Groups come in pairs (phase, code) per

@@ -111,39 +111,97 @@ impl ReceiverFrame {
         t_select: GpsTime,
         with_azimuth: bool,
     ) -> Option<SatGeometry> {
-        if !pseudorange_m.is_finite() || pseudorange_m <= 0.0 {
-            return None;
-        }
-        let t0 = t_tag.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
-        let clock0_s = source.clock_selected(sat, t0, t_select)?;
-        let t_tx = t0.add_s(-clock0_s);
-        let st = source.state_selected(sat, t_tx, t_select)?;
-        let mut rot = st.pos_m;
+        let mut g = emitted(source, sat, t_tag, pseudorange_m, t_select)?;
+        (g.sat_pos_m, g.range_m) = self.sagnac(&g.sat_pos_m);
+        self.finish(g, with_azimuth)
+    }
+
+    /// Step 2 of the module docs: the satellite position `sat_at_emission_m` (Earth-fixed at emission) rotated
+    /// into the frame of the reception, and the range to it, m (three fixed-point passes τ = ρ/c).
+    #[inline]
+    pub fn sagnac(&self, sat_at_emission_m: &Ecef) -> (Ecef, f64) {
+        let mut rot = *sat_at_emission_m;
         let mut range = (rot - self.pos_m).norm();
         for _ in 0..3 {
-            rot = earth_rotation(&st.pos_m, range / SPEED_OF_LIGHT_M_S);
+            rot = earth_rotation(sat_at_emission_m, range / SPEED_OF_LIGHT_M_S);
             range = (rot - self.pos_m).norm();
         }
-        let los = (rot - self.pos_m) / range;
+        (rot, range)
+    }
+
+    /// The geometry of `g` (from [`emitted`], its position and range set by [`Self::sagnac`]): line of
+    /// sight, elevation, azimuth when `with_azimuth` (NaN otherwise); `None` when not finite.
+    #[inline]
+    fn finish(&self, mut g: SatGeometry, with_azimuth: bool) -> Option<SatGeometry> {
+        let range = g.range_m;
+        let los = (g.sat_pos_m - self.pos_m) / range;
         let enu = self.enu * los;
-        let elevation_rad = enu.z.clamp(-1.0, 1.0).asin();
+        g.los = los;
+        g.elevation_rad = enu.z.clamp(-1.0, 1.0).asin();
         let mut azimuth_rad = if with_azimuth { enu.x.atan2(enu.y) } else { f64::NAN };
         if azimuth_rad < 0.0 {
             azimuth_rad += std::f64::consts::TAU;
         }
-        let g = SatGeometry {
-            sat,
-            t_emission: t_tx,
-            sat_pos_m: rot,
-            sat_clock_s: st.clock_bias_s,
-            range_m: range,
-            los,
-            elevation_rad,
-            azimuth_rad,
-            pseudorange_m,
-        };
-        (range.is_finite() && los.iter().all(|v| v.is_finite()) && st.clock_bias_s.is_finite()).then_some(g)
+        g.azimuth_rad = azimuth_rad;
+        (range.is_finite() && los.iter().all(|v| v.is_finite()) && g.sat_clock_s.is_finite()).then_some(g)
     }
+
+    /// [`Self::satellite_with`] for many satellites at once, in three passes over `out` (loop fission: the
+    /// source lookups, then the Sagnac iterations of all satellites, then the angles), so that the CPU
+    /// overlaps the satellites' independent chains of square roots, divisions and libm calls instead of
+    /// running one satellite's whole chain at a time. The same arithmetic per satellite, so the same bits as
+    /// `satellite_with`. `out` must hold the [`emitted`] states (range NaN); the entries whose geometry is not
+    /// finite are removed, and `keep(i, kept)` is called for every input index `i` with whether it was kept
+    /// (callers keep parallel lists in step).
+    pub fn finish_all(&self, out: &mut Vec<SatGeometry>, with_azimuth: bool, mut keep: impl FnMut(usize, bool)) {
+        for g in out.iter_mut() {
+            (g.sat_pos_m, g.range_m) = self.sagnac(&g.sat_pos_m);
+        }
+        let mut w = 0;
+        for i in 0..out.len() {
+            match self.finish(out[i], with_azimuth) {
+                Some(g) => {
+                    out[w] = g;
+                    w += 1;
+                    keep(i, true);
+                }
+                None => keep(i, false),
+            }
+        }
+        out.truncate(w);
+    }
+}
+
+/// Step 1 of the module docs: the emission time and the source's state for `sat` (ephemeris record chosen
+/// at `t_select`), as a [`SatGeometry`] whose position is the state's, Earth-fixed at emission, and whose
+/// range, line of sight and angles are NaN/zero (set by [`ReceiverFrame::sagnac`] and the angles of
+/// [`ReceiverFrame::finish_all`]). `None` for an implausible pseudorange or no state.
+#[inline]
+pub fn emitted<S: SatelliteSource + ?Sized>(
+    source: &S,
+    sat: SatId,
+    t_tag: GpsTime,
+    pseudorange_m: f64,
+    t_select: GpsTime,
+) -> Option<SatGeometry> {
+    if !pseudorange_m.is_finite() || pseudorange_m <= 0.0 {
+        return None;
+    }
+    let t0 = t_tag.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
+    let clock0_s = source.clock_selected(sat, t0, t_select)?;
+    let t_tx = t0.add_s(-clock0_s);
+    let st = source.state_selected(sat, t_tx, t_select)?;
+    Some(SatGeometry {
+        sat,
+        t_emission: t_tx,
+        sat_pos_m: st.pos_m,
+        sat_clock_s: st.clock_bias_s,
+        range_m: f64::NAN,
+        los: Vector3::zeros(),
+        elevation_rad: f64::NAN,
+        azimuth_rad: f64::NAN,
+        pseudorange_m,
+    })
 }
 
 /// Receiver clock bias from code residuals, s: median over satellites of (P − ρ + c·δt^s)/c (module docs,

@@ -21,6 +21,12 @@ pub struct Dops {
     pub tdop: f64,
 }
 
+impl Dops {
+    /// All NaN: not computed (e.g. [`crate::SppConfig::post_fit`] off).
+    pub const NOT_COMPUTED: Dops =
+        Dops { gdop: f64::NAN, pdop: f64::NAN, hdop: f64::NAN, vdop: f64::NAN, tdop: f64::NAN };
+}
+
 /// DOPs of the satellites at the given (azimuth, elevation) pairs, rad; `None` with fewer than four satellites
 /// or a singular geometry.
 pub fn dops<I: IntoIterator<Item = (f64, f64)>>(az_el_rad: I) -> Option<Dops> {

@@ -110,6 +110,7 @@ pub fn small_angle_sin_cos(theta_rad: f64) -> (f64, f64) {
 ///
 /// The flight time τ = |R_z(ω_E τ) r_sat − r_rx| / c is found by fixed-point iteration (three passes bring it to
 /// below 1 ps for any receiver on or near the Earth).
+#[inline]
 pub fn range_with_earth_rotation(receiver_m: &Ecef, sat_at_emission_m: &Ecef) -> (f64, Ecef) {
     let mut tau = (sat_at_emission_m - receiver_m).norm() / SPEED_OF_LIGHT_M_S;
     let mut rotated = rotate_earth(sat_at_emission_m, tau);

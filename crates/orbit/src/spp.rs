@@ -96,6 +96,14 @@ pub struct SppConfig {
     pub max_iterations: usize,
     /// Convergence threshold on the norm of the position-and-clock update, m (default 1e-4).
     pub convergence_m: f64,
+    /// Post-fit pass at the converged estimate (default true): the residuals, their RMS and the DOPs of
+    /// [`SppSolution`] at the solution. When false (a caller that uses only the position and the clock), the
+    /// linearisation that follows the converged step is skipped unless it would re-evaluate the atmosphere
+    /// (which may change the satellites used), and the DOPs are not computed ([`Dops`] of NaN); the residuals
+    /// and their RMS are then those of the last iteration (about the estimate before the last step, which moved
+    /// it by less than [`Self::convergence_m`]). Position, clock, satellites used and the `Ok`/`Err` outcome are
+    /// the same either way (module docs).
+    pub post_fit: bool,
 }
 
 impl Default for SppConfig {
@@ -110,6 +118,7 @@ impl Default for SppConfig {
             sigma_b_m: 0.3,
             max_iterations: 10,
             convergence_m: 1e-4,
+            post_fit: true,
         }
     }
 }
@@ -233,6 +242,9 @@ pub struct SppSolver {
     config: SppConfig,
     candidates: [Candidate; MAX_SATS],
     residuals: [SppResidual; MAX_SATS],
+    /// Sagnac-corrected range, m, and satellite position in the reception frame of each candidate, from the
+    /// first pass of [`SppSolver::linearise`].
+    ranges: [(f64, Ecef); MAX_SATS],
     /// Where the candidates' atmosphere, angles and weights were last evaluated (this solve).
     atmosphere_at: Option<Ecef>,
 }
@@ -269,6 +281,7 @@ impl SppSolver {
             config,
             candidates: [Candidate::EMPTY; MAX_SATS],
             residuals: [SppResidual::EMPTY; MAX_SATS],
+            ranges: [(0.0, Ecef::new(0.0, 0.0, 0.0)); MAX_SATS],
             atmosphere_at: None,
         }
     }
@@ -385,15 +398,26 @@ impl SppSolver {
             x += dx;
             last_step = dx.norm();
             if last_step < cfg.convergence_m {
-                // Residuals, DOPs and counts at the converged estimate.
-                let (n_used, below_mask, _, _) = self.linearise(&x, n_cand, epoch.time, klob);
+                // Residuals, DOPs and counts at the converged estimate. Without the post-fit pass, the last
+                // iteration's when the pass would not re-evaluate the atmosphere: the same candidates below the
+                // mask, the same ranges' validity (x is finite), hence the same counts (module docs).
+                let (n_used, below_mask) = if cfg.post_fit || self.would_evaluate(&x) {
+                    let (n_used, below_mask, _, _) = self.linearise(&x, n_cand, epoch.time, klob);
+                    (n_used, below_mask)
+                } else {
+                    (n_used, below_mask)
+                };
                 if n_used < N_UNKNOWNS {
                     return Err(too_few(n_used, below_mask));
                 }
                 skipped.below_mask = below_mask;
                 let used = &self.residuals[..n_used];
-                let dops = dop::dops(used.iter().map(|r| (r.azimuth_rad, r.elevation_rad)))
-                    .ok_or(OrbitError::SingularGeometry { time: epoch.time, used: n_used })?;
+                let dops = if cfg.post_fit {
+                    dop::dops(used.iter().map(|r| (r.azimuth_rad, r.elevation_rad)))
+                        .ok_or(OrbitError::SingularGeometry { time: epoch.time, used: n_used })?
+                } else {
+                    Dops::NOT_COMPUTED
+                };
                 let (sw, swv2) = used
                     .iter()
                     .fold((0.0, 0.0), |(a, b), r| (a + r.weight, b + r.weight * r.residual_m * r.residual_m));
@@ -426,7 +450,7 @@ impl SppSolver {
         let rx = Ecef::new(x[0], x[1], x[2]);
         let on_earth = rx.norm() > NEAR_SURFACE_M;
         // Re-evaluate the atmosphere, angles and weights only when the estimate moved (module docs).
-        let evaluate = on_earth && self.atmosphere_at.is_none_or(|p| (p - rx).norm() > ATMOSPHERE_REUSE_M);
+        let evaluate = self.would_evaluate(x);
         let frame = evaluate.then(|| {
             let geo = Geodetic::from_ecef(&rx);
             // The local frame once per evaluation (what `coords::azimuth_elevation` would recompute per satellite).
@@ -440,8 +464,12 @@ impl SppSolver {
         let mut rhs = Vector4::<f64>::zeros();
         let mut n_used = 0usize;
         let mut below = 0usize;
-        for c in &mut self.candidates[..n_cand] {
-            let (range, sat_rot) = range_with_earth_rotation(&rx, &c.sat_pos_m);
+        // First the ranges of all candidates: independent chains of square roots and divisions, which the CPU
+        // overlaps across satellites in this short loop (loop fission; the same arithmetic, module docs).
+        for (c, out) in self.candidates[..n_cand].iter().zip(&mut self.ranges[..n_cand]) {
+            *out = range_with_earth_rotation(&rx, &c.sat_pos_m);
+        }
+        for (c, &(range, sat_rot)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
             if range.is_nan() || range <= 0.0 {
                 continue;
             }
@@ -488,6 +516,12 @@ impl SppSolver {
             self.atmosphere_at = Some(rx);
         }
         (n_used, below, normal, rhs)
+    }
+
+    /// Whether [`Self::linearise`] about `x` evaluates the atmosphere, angles and weights (module docs).
+    fn would_evaluate(&self, x: &Vector4<f64>) -> bool {
+        let rx = Ecef::new(x[0], x[1], x[2]);
+        rx.norm() > NEAR_SURFACE_M && self.atmosphere_at.is_none_or(|p| (p - rx).norm() > ATMOSPHERE_REUSE_M)
     }
 }
 
@@ -610,6 +644,40 @@ mod tests {
             sol.residuals().iter().map(|r| r.weight * (r.elevation_rad.sin().powi(-2) * 0.09 + 0.09)).collect();
         assert!(w.iter().any(|w| (w - 1.0).abs() < 1e-9), "{w:?}");
         assert!(w.iter().any(|w| (w * IONO_FREE_NOISE_FACTOR.powi(2) - 1.0).abs() < 1e-9), "{w:?}");
+    }
+
+    #[test]
+    fn without_post_fit_the_position_clock_and_counts_are_the_same_bits() {
+        let store = EphemerisStore::new(constellation());
+        let rx = Ecef::from(UPC1);
+        let klob = klob();
+        let mut full = SppSolver::new(SppConfig::default());
+        let mut lean = SppSolver::new(SppConfig { post_fit: false, ..Default::default() });
+        for k in 0..40 {
+            let t = GpsTime::from_week_tow(1575, 363_600.0 + 97.0 * k as f64);
+            let epoch = synthetic_epoch(&store, &rx, t, 1e-4 * k as f64);
+            // Cold starts, seeds a few metres off (one atmosphere evaluation) and seeds far enough off that the
+            // atmosphere is re-evaluated during the iterations.
+            let off = [0.0, 0.3, 3.0, 40.0][k % 4];
+            let seed = SppSeed { pos_m: rx + Ecef::new(off, -off, 0.5 * off), clock_bias_s: Some(1e-4 * k as f64) };
+            let seed = (k % 4 != 0).then_some(seed);
+            let states = {
+                let mut s = EpochStates::with_capacity(64);
+                s.fill(&store, &epoch);
+                s
+            };
+            let a = full.solve_with_states(&epoch, &store, &states, Some(&klob), seed.as_ref()).unwrap();
+            let b = lean.solve_with_states(&epoch, &store, &states, Some(&klob), seed.as_ref()).unwrap();
+            assert_eq!(a.pos_m.map(f64::to_bits), b.pos_m.map(f64::to_bits));
+            assert_eq!(a.clock_bias_s.to_bits(), b.clock_bias_s.to_bits());
+            assert_eq!((a.n_used, a.iterations, a.skipped), (b.n_used, b.iterations, b.skipped));
+            assert!(b.dops.pdop.is_nan() && a.dops.pdop > 1.0);
+            // The lean residuals are the last iteration's: within the last step (< 1e-4 m) of the post-fit ones.
+            for (ra, rb) in a.residuals().iter().zip(b.residuals()) {
+                assert_eq!((ra.sat, ra.weight.to_bits()), (rb.sat, rb.weight.to_bits()));
+                assert!((ra.residual_m - rb.residual_m).abs() < 2e-4, "{} {}", ra.residual_m, rb.residual_m);
+            }
+        }
     }
 
     #[test]
