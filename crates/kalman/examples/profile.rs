@@ -4,7 +4,7 @@
 //!
 //! Workloads: `update_l1`, `update_l1l2` (and `fill_l1`, `fill_l1l2`: the same without the update), `lambda8`, `lambda16`, `lambda24`, `resolve16`,
 //! and the engine epoch (`benches/engine_epoch.rs`): `engine_fill`, `engine_update` (fill + update),
-//! `engine_resolve` (update once, then resolves), `engine_all` (fill + update + resolve).
+//! `engine_resolve` (update once, then resolves), `engine_lambda` (LAMBDA alone on that epoch's Q_â), `engine_all` (fill + update + resolve).
 
 #[path = "../benches/problems.rs"]
 mod problems;
@@ -56,6 +56,14 @@ fn main() {
             let mut e = EngineProblem::new();
             e.update();
             Box::new(move || e.resolve())
+        }
+        "engine_lambda" => {
+            let mut e = EngineProblem::new();
+            e.update();
+            let fix = e.kf.resolve(&e.st, &e.pairs).unwrap();
+            let (a, q) = (fix.float_ambiguities_cycles().to_vec(), fix.float_covariance().to_owned());
+            let mut lam = Lambda::with_capacity(96, 100_000);
+            Box::new(move || lam.solve(black_box(&a), q.as_ref()).unwrap().ratio)
         }
         "engine_all" => {
             let mut e = EngineProblem::new();

@@ -59,12 +59,16 @@ pub fn bootstrap_success_rate(conditional_variances: &[f64]) -> f64 {
 pub struct Lambda {
     n: usize,
     max_iterations: usize,
-    l: Buf,
+    /// Column stride of `l`, `z`, `w` in this solve: n rounded up to a multiple of 4 ([`pad4`]); rows
+    /// n..ld of every used column are zero, so column operations run on whole 4-wide chunks.
+    ld: usize,
+    /// L, column-major with stride `ld` (capacity pad4(n_max)²).
+    l: Vec<f64>,
     d: Vec<f64>,
-    /// Z and W = Z⁻ᵀ by physical columns: logical column j is physical column `zcol[j]` (a neighbour
-    /// permutation swaps the two indices, the same for both, instead of the columns).
-    z: Buf,
-    w: Buf,
+    /// Z and W = Z⁻ᵀ by physical columns (stride `ld`): logical column j is physical column `zcol[j]` (a
+    /// neighbour permutation swaps the two indices, the same for both, instead of the columns).
+    z: Vec<f64>,
+    w: Vec<f64>,
     zcol: Vec<usize>,
     /// Z and Z⁻ᵀ in logical order, formed on request after a solve.
     z_out: OnceLock<Vec<f64>>,
@@ -85,18 +89,20 @@ impl Lambda {
     /// Solver for up to `n_max` ambiguities; the search gives up after `max_iterations` steps.
     pub fn with_capacity(n_max: usize, max_iterations: usize) -> Self {
         let n = n_max.max(1);
+        let np = pad4(n);
         Self {
             n: 0,
             max_iterations,
-            l: Buf::new(n, n),
+            ld: np,
+            l: vec![0.0; np * np],
             d: vec![0.0; n],
-            z: Buf::new(n, n),
-            w: Buf::new(n, n),
+            z: vec![0.0; np * np],
+            w: vec![0.0; np * np],
             zcol: (0..n).collect(),
             z_out: OnceLock::new(),
             w_out: OnceLock::new(),
             zhat: vec![0.0; n],
-            s: vec![0.0; n * n],
+            s: vec![0.0; np * np],
             lrow: vec![0.0; n * n],
             dist: vec![0.0; n],
             zb: vec![0.0; n],
@@ -164,11 +170,12 @@ impl Lambda {
     /// The decorrelating transformation Z (n × n, integer, |det Z| = 1) of the last solve: ẑ = Zᵀ â.
     /// Formed on the first call after a solve (one allocation).
     pub fn z_matrix(&self) -> MatRef<'_, f64> {
-        let n = self.n;
+        let (n, ld) = (self.n, self.ld);
         let z = self.z_out.get_or_init(|| {
             let mut out = vec![0.0; n * n];
             for j in 0..n {
-                out[j * n..(j + 1) * n].copy_from_slice(self.z.col(self.zcol[j], n));
+                let c = self.zcol[j] * ld;
+                out[j * n..(j + 1) * n].copy_from_slice(&self.z[c..c + n]);
             }
             out
         });
@@ -178,11 +185,12 @@ impl Lambda {
     /// Z⁻ᵀ (n × n, integer) of the last solve: â = Z⁻ᵀ ẑ. Formed on the first call after a solve (one
     /// allocation).
     pub fn z_inverse_transpose(&self) -> MatRef<'_, f64> {
-        let n = self.n;
+        let (n, ld) = (self.n, self.ld);
         let w = self.w_out.get_or_init(|| {
             let mut out = vec![0.0; n * n];
             for j in 0..n {
-                out[j * n..(j + 1) * n].copy_from_slice(self.w.col(self.zcol[j], n));
+                let c = self.zcol[j] * ld;
+                out[j * n..(j + 1) * n].copy_from_slice(&self.w[c..c + n]);
             }
             out
         });
@@ -201,7 +209,9 @@ impl Lambda {
 
     /// Unit lower-triangular factor L of the decorrelated covariance.
     pub fn decorrelated_factor(&self) -> MatRef<'_, f64> {
-        self.l.view(self.n, self.n)
+        let (n, ld) = (self.n, self.ld);
+        let len = if n == 0 { 0 } else { (n - 1) * ld + n };
+        MatRef::from_column_major_slice_with_stride(&self.l[..len], n, n, ld)
     }
 
     /// LᵀDL, reduction, search and back-transformation; the AVX2 instantiation when the CPU has it (the
@@ -224,18 +234,21 @@ impl Lambda {
     #[inline(always)]
     fn run_inline(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
         let n = self.n;
+        let ld = pad4(n);
+        self.ld = ld;
         let _ = self.z_out.take();
         let _ = self.w_out.take();
-        ltdl(q, &mut self.l, &mut self.d, &mut self.s)?;
+        ltdl(q, &mut self.l, ld, &mut self.d, &mut self.s)?;
         self.reduction();
         // ẑ = Zᵀ â.
         for j in 0..n {
-            self.zhat[j] = self.z.col(self.zcol[j], n).iter().zip(a_hat).map(|(z, a)| z * a).sum();
+            let c = self.zcol[j] * ld;
+            self.zhat[j] = self.z[c..c + n].iter().zip(a_hat).map(|(z, a)| z * a).sum();
         }
         let (norms, iterations) = self.search()?;
         // ǎ = Z⁻ᵀ ž (logical column k of W is physical column zcol[k]).
-        let ldw = self.w.rows_max();
-        let wd = self.w.as_slice();
+        let ldw = ld;
+        let wd = &self.w[..];
         let zcol = &self.zcol[..n];
         for c in 0..2 {
             for i in 0..n {
@@ -248,20 +261,28 @@ impl Lambda {
     }
 
     /// Integer Gauss transformation making |L_ij| ≤ ½ (column j, pivot row i > j).
+    ///
+    /// The column operations run on whole 4-row chunks (the compiler's 4-wide vectors): L_j −= μ L_i from
+    /// the chunk holding row i (rows j..i of L_i are zero, and x + (−μ)·0 = x), Z and W over the padded
+    /// column (rows n..ld zero and staying zero). Element for element the same arithmetic as before.
     #[inline(always)]
     fn gauss(&mut self, i: usize, j: usize) {
-        let n = self.n;
-        let mu = (self.l.get(i, j) + 0.5).floor();
+        let ld = self.ld;
+        // SAFETY (all raw accesses below): i, j < n ≤ ld and every buffer holds at least ld² values
+        // (checked in `reduction`); the two columns of each pair are distinct (i ≠ j, so zcol[i] ≠ zcol[j]).
+        let mu = (unsafe { *self.l.get_unchecked(i + j * ld) } + 0.5).floor();
         if mu != 0.0 {
-            // Column operations (the same arithmetic as element by element): L_j −= μ L_i (rows i..n),
-            // Z_j −= μ Z_i, W_i += μ W_j (Z and W on their physical columns).
-            // SAFETY: i, j < n ≤ the row and column capacity of L, Z and W (checked in `reduction`), and the
-            // two columns of each pair are distinct (i ≠ j, so zcol[i] ≠ zcol[j]).
-            let (zi, zj) = (self.zcol[i], self.zcol[j]);
+            // L_j −= μ L_i (rows i..n), Z_j −= μ Z_i, W_i += μ W_j (Z and W on their physical columns).
+            let (zi, zj) = unsafe { (*self.zcol.get_unchecked(i), *self.zcol.get_unchecked(j)) };
+            let chunks = ld / 4;
             unsafe {
-                col_axpy(&mut self.l, j, i, i..n, -mu);
-                col_axpy(&mut self.z, zj, zi, 0..n, -mu);
-                col_axpy(&mut self.w, zi, zj, 0..n, mu);
+                let c0 = i / 4;
+                let lp = self.l.as_mut_ptr();
+                chunk_axpy(lp.add(j * ld + 4 * c0), lp.add(i * ld + 4 * c0), -mu, chunks - c0);
+                let zp = self.z.as_mut_ptr();
+                chunk_axpy(zp.add(zj * ld), zp.add(zi * ld), -mu, chunks);
+                let wp = self.w.as_mut_ptr();
+                chunk_axpy(wp.add(zi * ld), wp.add(zj * ld), mu, chunks);
             }
         }
     }
@@ -269,17 +290,19 @@ impl Lambda {
     /// Permutes j and j+1, updating L and D (de Jonge & Tiberius 1996, eqs. 3.19–3.21).
     #[inline(always)]
     fn perm(&mut self, j: usize, del: f64) {
-        let n = self.n;
-        let ld = self.l.rows_max();
-        let lp = self.l.as_mut_slice().as_mut_ptr();
-        // SAFETY (all raw accesses below): row and column indices are < n ≤ the capacity of L, Z, W (checked
-        // in `reduction`), so every index is in bounds; swapped columns are distinct.
+        let ld = self.ld;
+        let lp = self.l.as_mut_ptr();
+        // SAFETY (all raw accesses below): row and column indices are < n ≤ ld and L holds ld² values
+        // (checked in `reduction`), so every index is in bounds; swapped columns are distinct.
         let at = |i: usize, c: usize| i + c * ld;
         let l10 = unsafe { *lp.add(at(j + 1, j)) };
-        let eta = self.d[j] / del;
-        let lam = self.d[j + 1] * l10 / del;
-        self.d[j] = eta * self.d[j + 1];
-        self.d[j + 1] = del;
+        let (dj, dj1) = unsafe { (*self.d.get_unchecked(j), *self.d.get_unchecked(j + 1)) };
+        let eta = dj / del;
+        let lam = dj1 * l10 / del;
+        unsafe {
+            *self.d.get_unchecked_mut(j) = eta * dj1;
+            *self.d.get_unchecked_mut(j + 1) = del;
+        }
         for k in 0..j {
             unsafe {
                 let a0 = *lp.add(at(j, k));
@@ -288,9 +311,15 @@ impl Lambda {
                 *lp.add(at(j + 1, k)) = eta * a0 + lam * a1;
             }
         }
+        // Swap rows j+2..n of columns j and j+1 as whole chunks from the one holding row j (rows above j
+        // are zero in both), then set the 2 × 2 diagonal block: [1, 0; λ, 1] in (j, j+1).
         unsafe {
+            let c0 = j / 4;
+            chunk_swap(lp.add(at(4 * c0, j)), lp.add(at(4 * c0, j + 1)), ld / 4 - c0);
+            *lp.add(at(j, j)) = 1.0;
             *lp.add(at(j + 1, j)) = lam;
-            col_swap(&mut self.l, j, j + 1, j + 2..n);
+            *lp.add(at(j, j + 1)) = 0.0;
+            *lp.add(at(j + 1, j + 1)) = 1.0;
         }
         self.zcol.swap(j, j + 1);
     }
@@ -302,19 +331,21 @@ impl Lambda {
     /// |L_ij| ≤ ½ and D_k + L²_{k+1,k} D_{k+1} ≥ D_{k+1} − 1e-6 for every k. Z, Z⁻ᵀ start from the identity.
     #[inline(always)]
     fn reduction(&mut self) {
-        let n = self.n;
-        for b in [&self.l, &self.z, &self.w] {
-            assert!(n <= b.rows_max() && n <= b.cols_max(), "reduction: capacity");
-        }
+        let (n, ld) = (self.n, self.ld);
+        assert!(
+            n <= ld
+                && ld % 4 == 0
+                && self.l.len() >= ld * ld
+                && self.z.len() >= ld * ld
+                && self.w.len() >= ld * ld
+                && self.zcol.len() >= n
+                && self.d.len() >= n,
+            "reduction: capacity"
+        );
         for b in [&mut self.z, &mut self.w] {
-            let ld = b.rows_max();
-            let bd = b.as_mut_slice();
+            b[..n * ld].fill(0.0);
             for j in 0..n {
-                let c = &mut bd[j * ld..j * ld + n];
-                for v in c.iter_mut() {
-                    *v = 0.0;
-                }
-                c[j] = 1.0;
+                b[j * ld + j] = 1.0;
             }
         }
         for (j, c) in self.zcol[..n].iter_mut().enumerate() {
@@ -327,9 +358,12 @@ impl Lambda {
         while k >= 0 {
             let ku = k as usize;
             self.gauss(ku + 1, ku);
-            let l10 = self.l.get(ku + 1, ku);
-            let del = self.d[ku] + l10 * l10 * self.d[ku + 1];
-            if del + 1e-6 < self.d[ku + 1] {
+            // SAFETY: ku + 1 < n (checked above against the capacities).
+            let (l10, d0, d1) = unsafe {
+                (*self.l.get_unchecked(ku + 1 + ku * ld), *self.d.get_unchecked(ku), *self.d.get_unchecked(ku + 1))
+            };
+            let del = d0 + l10 * l10 * d1;
+            if del + 1e-6 < d1 {
                 self.perm(ku, del);
                 if ku + 2 < n {
                     k += 1;
@@ -353,9 +387,9 @@ impl Lambda {
     fn search(&mut self) -> Result<([f64; 2], usize)> {
         let n = self.n;
         let sgn = |x: f64| if x <= 0.0 { -1.0 } else { 1.0 };
-        let ldl = self.l.rows_max();
+        let ldl = self.ld;
         {
-            let (lr, l) = (&mut self.lrow[..n * n], self.l.as_slice());
+            let (lr, l) = (&mut self.lrow[..n * n], &self.l[..]);
             for k in 0..n {
                 for i in 0..k {
                     lr[k * n + i] = l[k + i * ldl];
@@ -447,61 +481,74 @@ impl Lambda {
     }
 }
 
-/// Column `dst` += a · column `src` of `m`, rows `rows` (elementwise `u += a * v`, bit-exact; through
-/// [`crate::kernels::axpy_add`]'s straight-line chunks, which at these lengths avoid the vectoriser's
-/// runtime alias checks).
-///
-/// # Safety
-/// `dst`, `src` < the column capacity, `rows.end` ≤ the row capacity of `m`, and `dst ≠ src`.
+/// n rounded up to a multiple of 4 (the column stride of the reduction's buffers).
 #[inline(always)]
-unsafe fn col_axpy(m: &mut Buf, dst: usize, src: usize, rows: core::ops::Range<usize>, a: f64) {
-    let ld = m.rows_max();
-    let p = m.as_mut_slice().as_mut_ptr();
-    let len = rows.end - rows.start;
-    let (x, y) = unsafe {
-        (
-            core::slice::from_raw_parts_mut(p.add(dst * ld + rows.start), len),
-            core::slice::from_raw_parts(p.add(src * ld + rows.start), len),
-        )
-    };
-    crate::kernels::axpy_add(x, a, y);
+fn pad4(n: usize) -> usize {
+    n.div_ceil(4) * 4
 }
 
-/// Swaps rows `rows` of columns `c1` and `c2` of `m`.
+/// x ← x + a·y over `chunks` chunks of 4 values (elementwise `x + a * y`, bit-exact; straight-line 4-wide
+/// code that the compiler turns into one vector multiply and add per chunk).
 ///
 /// # Safety
-/// As for [`col_axpy`], with `c1 ≠ c2`.
+/// `x` and `y` valid for `4 · chunks` values each, and not overlapping.
 #[inline(always)]
-unsafe fn col_swap(m: &mut Buf, c1: usize, c2: usize, rows: core::ops::Range<usize>) {
-    let ld = m.rows_max();
-    let p = m.as_mut_slice().as_mut_ptr();
-    let len = rows.end.saturating_sub(rows.start);
-    let (x, y) = unsafe { (p.add(c1 * ld + rows.start), p.add(c2 * ld + rows.start)) };
-    for r in 0..len {
-        // SAFETY: r < len, within both columns (caller's contract).
-        unsafe { core::ptr::swap(x.add(r), y.add(r)) };
+unsafe fn chunk_axpy(x: *mut f64, y: *const f64, a: f64, chunks: usize) {
+    let (x, y) = (x.cast::<[f64; 4]>(), y.cast::<[f64; 4]>());
+    for c in 0..chunks {
+        // SAFETY: c < chunks (caller's contract); [f64; 4] has the alignment of f64.
+        unsafe {
+            let (u, v) = (x.add(c).read(), y.add(c).read());
+            x.add(c).write([u[0] + a * v[0], u[1] + a * v[1], u[2] + a * v[2], u[3] + a * v[3]]);
+        }
+    }
+}
+
+/// Swaps `chunks` chunks of 4 values between `x` and `y`.
+///
+/// # Safety
+/// As for [`chunk_axpy`].
+#[inline(always)]
+unsafe fn chunk_swap(x: *mut f64, y: *mut f64, chunks: usize) {
+    let (x, y) = (x.cast::<[f64; 4]>(), y.cast::<[f64; 4]>());
+    for c in 0..chunks {
+        // SAFETY: c < chunks (caller's contract).
+        unsafe {
+            let (u, v) = (x.add(c).read(), y.add(c).read());
+            x.add(c).write(v);
+            y.add(c).write(u);
+        }
     }
 }
 
 /// Lᵀ D L factorisation Q = Lᵀ diag(d) L (L unit lower triangular), from the last row up
 /// (de Jonge & Tiberius 1996, §3.3). Uses the symmetric part of `q`.
 ///
-/// Worked row-major in `scratch` (n² values; row j of L is contiguous, so the updates
-/// L[j, ..=j] −= (L_ij L[i, ..=j]) d_i run as vector operations), then stored column-major in `l`.
+/// Worked row-major in `scratch` (row stride ld = [`pad4`](n), ld² values; row j of L is contiguous, so the
+/// updates L[j, ..=j] −= (L_ij L[i, ..=j]) d_i run as 4-wide vector operations over whole chunks, the
+/// entries past column j of row j being unused), then stored column-major in `l` (stride `ld`, rows n..ld
+/// and the upper triangle zero).
 #[inline(always)]
-pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut Buf, d: &mut [f64], scratch: &mut [f64]) -> Result<()> {
+pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut [f64], ld: usize, d: &mut [f64], scratch: &mut [f64]) -> Result<()> {
     let n = q.nrows();
-    let a = &mut scratch[..n * n];
+    assert!(
+        q.ncols() == n && ld >= pad4(n) && ld % 4 == 0 && scratch.len() >= ld * ld && l.len() >= ld * n && d.len() >= n,
+        "ltdl: capacity"
+    );
+    let a = &mut scratch[..ld * ld];
     // A = sym(Q), lower triangle, row-major.
     for j in 0..n {
         for i in j..n {
-            a[i * n + j] = 0.5 * (q[(i, j)] + q[(j, i)]);
+            // SAFETY: i, j < n = the size of q.
+            a[i * ld + j] = 0.5 * unsafe { *q.get_unchecked(i, j) + *q.get_unchecked(j, i) };
         }
     }
+    let ap = a.as_mut_ptr();
     for i in (0..n).rev() {
-        let (head, rest) = a.split_at_mut(i * n);
-        let row_i = &mut rest[..n];
-        let di = row_i[i];
+        // SAFETY (raw accesses below): row i and the rows j < i lie in `a` (ld² values); chunk ranges end at
+        // pad4(j + 1) ≤ ld within a row; rows j and i are distinct.
+        let row_i = unsafe { ap.add(i * ld) };
+        let di = unsafe { *row_i.add(i) };
         if !(di > 0.0) || !di.is_finite() {
             return Err(KalmanError::NotPositiveDefinite {
                 matrix: "ambiguity covariance Q_a (LtDL)",
@@ -510,26 +557,33 @@ pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut Buf, d: &mut [f64], scratch: &mut
             });
         }
         d[i] = di;
-        for v in &mut row_i[..i] {
-            *v /= di;
+        for c in 0..i {
+            unsafe { *row_i.add(c) /= di };
         }
-        row_i[i] = 1.0;
+        unsafe { *row_i.add(i) = 1.0 };
         for j in 0..i {
-            let lij = row_i[j];
-            for (x, y) in head[j * n..j * n + j + 1].iter_mut().zip(&row_i[..=j]) {
-                *x -= lij * y * di;
+            unsafe {
+                let lij = *row_i.add(j);
+                let (x, y) = (ap.add(j * ld).cast::<[f64; 4]>(), row_i.cast::<[f64; 4]>());
+                for c in 0..(j + 4) / 4 {
+                    let (u, v) = (x.add(c).read(), y.add(c).read());
+                    x.add(c).write([
+                        u[0] - lij * v[0] * di,
+                        u[1] - lij * v[1] * di,
+                        u[2] - lij * v[2] * di,
+                        u[3] - lij * v[3] * di,
+                    ]);
+                }
             }
         }
     }
-    let ld = l.rows_max();
-    let l = l.as_mut_slice();
     for j in 0..n {
-        for i in 0..j {
-            l[i + j * ld] = 0.0;
-        }
+        let col = &mut l[j * ld..(j + 1) * ld];
+        col[..j].fill(0.0);
         for i in j..n {
-            l[i + j * ld] = a[i * n + j];
+            col[i] = a[i * ld + j];
         }
+        col[n..].fill(0.0);
     }
     Ok(())
 }
@@ -550,16 +604,17 @@ mod tests {
     #[test]
     fn ltdl_reconstructs() {
         let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
-        let mut l = Buf::new(3, 3);
+        let mut l = vec![0.0; 16];
         let mut d = vec![0.0; 3];
-        ltdl(q.as_ref(), &mut l, &mut d, &mut [0.0; 9]).unwrap();
-        let r = reconstruct(l.view(3, 3), &d);
+        ltdl(q.as_ref(), &mut l, 4, &mut d, &mut [0.0; 16]).unwrap();
+        let lv = MatRef::from_column_major_slice_with_stride(&l[..11], 3, 3, 4);
+        let r = reconstruct(lv, &d);
         for i in 0..3 {
-            assert_eq!(l.get(i, i), 1.0);
+            assert_eq!(lv[(i, i)], 1.0);
             for j in 0..3 {
                 assert!((r[(i, j)] - q[(i, j)]).abs() < 1e-12);
                 if j > i {
-                    assert_eq!(l.get(i, j), 0.0);
+                    assert_eq!(lv[(i, j)], 0.0);
                 }
             }
         }
