@@ -183,33 +183,29 @@ pub fn highpass_gains(dec_lo: &[f64], dec_hi: &[f64], levels: usize) -> Vec<f64>
 
 /// One value of [`threshold`]: hard `|v| < λ → 0`, soft `sign(v) max(|v| − λ, 0)`; the slice forms apply it to
 /// every value, so thresholding a coefficient on the fly gives the same bits as thresholding the band.
+///
+/// Computed without a branch (the kept value masked by the comparison), so a run of coefficients near λ costs
+/// no mispredictions; the bits are those of the `if` form (tested, also for ±0, ±∞ and NaN).
 #[inline]
 pub fn shrink_value(v: f64, lambda: f64, kind: ThresholdKind) -> f64 {
-    match kind {
-        ThresholdKind::Hard => {
-            if v.abs() < lambda {
-                0.0
-            } else {
-                v
-            }
-        }
+    let (keep, value) = match kind {
+        ThresholdKind::Hard => (!(v.abs() < lambda), v),
         ThresholdKind::Soft => {
             let m = v.abs() - lambda;
-            if m > 0.0 {
-                m.copysign(v)
-            } else {
-                0.0
-            }
+            (m > 0.0, m.copysign(v))
         }
-    }
+    };
+    // all ones or +0.0
+    f64::from_bits(value.to_bits() & (keep as u64).wrapping_neg())
 }
 
 /// Number of values of `d` that [`threshold`] leaves at zero (those it zeroes and those already zero),
 /// without modifying `d`.
 pub(crate) fn zeroed_count(d: &[f64], lambda: f64, kind: ThresholdKind) -> usize {
     match kind {
-        ThresholdKind::Hard => d.iter().map(|v| (v.abs() < lambda || *v == 0.0) as usize).sum(),
-        ThresholdKind::Soft => d.iter().map(|v| (shrink_value(*v, lambda, ThresholdKind::Soft) == 0.0) as usize).sum(),
+        ThresholdKind::Hard => d.iter().map(|v| ((v.abs() < lambda) | (*v == 0.0)) as usize).sum(),
+        // soft: zero exactly when |v| − λ is not positive (`shrink_value`)
+        ThresholdKind::Soft => d.iter().map(|v| (!(v.abs() - lambda > 0.0)) as usize).sum(),
     }
 }
 
@@ -292,6 +288,41 @@ pub(crate) fn apply_lambdas(plan: &mut Dwt, lambdas: &[Option<f64>], kind: Thres
 
 #[cfg(test)]
 mod tests {
+    /// The branch-free [`super::shrink_value`] and [`super::zeroed_count`] against the `if` forms, bit for bit.
+    #[test]
+    fn shrink_value_equals_the_branching_form() {
+        use super::{shrink_value, zeroed_count, ThresholdKind};
+        let reference = |v: f64, lambda: f64, kind: ThresholdKind| match kind {
+            ThresholdKind::Hard => {
+                if v.abs() < lambda {
+                    0.0
+                } else {
+                    v
+                }
+            }
+            ThresholdKind::Soft => {
+                let m = v.abs() - lambda;
+                if m > 0.0 {
+                    m.copysign(v)
+                } else {
+                    0.0
+                }
+            }
+        };
+        let values = [0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 1.5, -2.5, 1e300, -1e-300, f64::INFINITY, f64::NEG_INFINITY];
+        let values: Vec<f64> = values.iter().copied().chain([f64::NAN, -f64::NAN]).collect();
+        for kind in [ThresholdKind::Hard, ThresholdKind::Soft] {
+            for lambda in [0.0, -0.0, 0.5, 1.0, -1.0, f64::INFINITY, f64::NAN] {
+                for &v in &values {
+                    let (got, want) = (shrink_value(v, lambda, kind), reference(v, lambda, kind));
+                    assert_eq!(got.to_bits(), want.to_bits(), "{kind:?} v={v} lambda={lambda}");
+                }
+                let zeros = values.iter().filter(|&&v| reference(v, lambda, kind) == 0.0).count();
+                assert_eq!(zeroed_count(&values, lambda, kind), zeros, "{kind:?} lambda={lambda}");
+            }
+        }
+    }
+
     use super::*;
 
     #[test]
