@@ -19,6 +19,14 @@
 //! decorrelated conditional variances d_i (Teunissen 1998), a sharp lower bound of the ILS success rate.
 //!
 //! All buffers are preallocated for `n_max`; [`Lambda::solve`] does not allocate.
+//!
+//! Layout (performance): L, Z and Z⁻ᵀ live in compact column-major buffers whose stride is n rounded up to a
+//! multiple of 4 (not the capacity), rows n.. zero, so the Gauss column operations, the L column swap of a
+//! permutation, the LᵀDL row updates and the back-transformation run on whole 4-wide chunks (one vector
+//! multiply and add each). The arithmetic is element for element that of the previous implementation:
+//! results bit-identical to it (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`). Instructions per
+//! solve (callgrind, `examples/profile`): engine epoch (q = 12, capacity 96) 56.0k → 45.7k, `lambda8`
+//! 34.1k → 28.4k, `lambda16` 145.8k → 120.6k, `lambda24` 438.2k → 376.4k.
 
 use std::sync::OnceLock;
 
@@ -83,6 +91,8 @@ pub struct Lambda {
     step: Vec<f64>,
     cand: Buf,
     fixed: Buf,
+    /// Back-transformation accumulators (2 × pad4(n_max)).
+    acc: Vec<f64>,
 }
 
 impl Lambda {
@@ -110,6 +120,7 @@ impl Lambda {
             step: vec![0.0; n],
             cand: Buf::new(n, 2),
             fixed: Buf::new(n, 2),
+            acc: vec![0.0; 2 * np],
         }
     }
 
@@ -247,15 +258,25 @@ impl Lambda {
         }
         let (norms, iterations) = self.search()?;
         // ǎ = Z⁻ᵀ ž (logical column k of W is physical column zcol[k]).
-        let ldw = ld;
-        let wd = &self.w[..];
-        let zcol = &self.zcol[..n];
-        for c in 0..2 {
-            for i in 0..n {
-                let cand = self.cand.col(c, n);
-                let v: f64 = (0..n).map(|k| wd[i + zcol[k] * ldw] * cand[k]).sum();
-                self.fixed.set(i, c, v.round());
+        // Accumulated column by column over whole 4-wide chunks: per row the same sum as the dot product
+        // Σ_k W_{i,zcol[k]} ž_k (from −0.0, in k order).
+        let (acc0, acc1) = self.acc[..2 * ld].split_at_mut(ld);
+        acc0.fill(-0.0);
+        acc1.fill(-0.0);
+        let (c0, c1) = (self.cand.col(0, n), self.cand.col(1, n));
+        for k in 0..n {
+            let w = &self.w[self.zcol[k] * ld..(self.zcol[k] + 1) * ld];
+            let (u0, u1) = (c0[k], c1[k]);
+            for ((x0, x1), y) in acc0.chunks_exact_mut(4).zip(acc1.chunks_exact_mut(4)).zip(w.chunks_exact(4)) {
+                for r in 0..4 {
+                    x0[r] += y[r] * u0;
+                    x1[r] += y[r] * u1;
+                }
             }
+        }
+        for i in 0..n {
+            self.fixed.set(i, 0, acc0[i].round());
+            self.fixed.set(i, 1, acc1[i].round());
         }
         Ok((norms, iterations))
     }
@@ -334,7 +355,7 @@ impl Lambda {
         let (n, ld) = (self.n, self.ld);
         assert!(
             n <= ld
-                && ld % 4 == 0
+                && ld.is_multiple_of(4)
                 && self.l.len() >= ld * ld
                 && self.z.len() >= ld * ld
                 && self.w.len() >= ld * ld
@@ -532,7 +553,12 @@ unsafe fn chunk_swap(x: *mut f64, y: *mut f64, chunks: usize) {
 pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut [f64], ld: usize, d: &mut [f64], scratch: &mut [f64]) -> Result<()> {
     let n = q.nrows();
     assert!(
-        q.ncols() == n && ld >= pad4(n) && ld % 4 == 0 && scratch.len() >= ld * ld && l.len() >= ld * n && d.len() >= n,
+        q.ncols() == n
+            && ld >= pad4(n)
+            && ld.is_multiple_of(4)
+            && scratch.len() >= ld * ld
+            && l.len() >= ld * n
+            && d.len() >= n,
         "ltdl: capacity"
     );
     let a = &mut scratch[..ld * ld];
@@ -579,11 +605,9 @@ pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut [f64], ld: usize, d: &mut [f64], 
     }
     for j in 0..n {
         let col = &mut l[j * ld..(j + 1) * ld];
-        col[..j].fill(0.0);
-        for i in j..n {
-            col[i] = a[i * ld + j];
+        for (i, v) in col.iter_mut().enumerate() {
+            *v = if i >= j && i < n { a[i * ld + j] } else { 0.0 };
         }
-        col[n..].fill(0.0);
     }
     Ok(())
 }

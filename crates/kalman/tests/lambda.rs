@@ -334,3 +334,31 @@ proptest! {
         prop_assert!((sn.bootstrap_success_rate - so.bootstrap_success_rate).abs() <= 1e-13 * so.bootstrap_success_rate);
     }
 }
+
+/// The engine sizes its solver for 96 ambiguities and solves q ≈ 8–16 (the buffers' stride follows q, not the
+/// capacity): same results as the previous implementation, bit for bit, with the candidates from Z⁻ᵀ, and the
+/// solver reused across sizes (stale values in the padded buffers must not leak into the next solve).
+#[test]
+fn identical_to_the_previous_implementation_engine_capacity() {
+    let mut new = Lambda::with_capacity(96, 100_000);
+    let mut old = LambdaV1::with_capacity(96, 100_000);
+    for (t, n) in [12usize, 5, 14, 16, 9, 13, 3, 24, 12, 7].into_iter().enumerate() {
+        let (a, q) = gnss_problem(n, 0x5eed_0000 + t as u64, 0.05 + 0.03 * t as f64);
+        let (sn, so) = (new.solve(&a, q.as_ref()).unwrap(), old.solve(&a, q.as_ref()).unwrap());
+        assert_eq!(new.best(), old.best(), "n = {n}");
+        assert_eq!(new.second(), old.second(), "n = {n}");
+        assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits(), "n = {n}");
+        assert_eq!(sn.squared_norms[1].to_bits(), so.squared_norms[1].to_bits(), "n = {n}");
+        assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits(), "n = {n}");
+        assert_eq!(sn.iterations, so.iterations, "n = {n}");
+        assert_eq!(new.conditional_variances(), old.conditional_variances(), "n = {n}");
+        let (z, w) = (new.z_matrix().to_owned(), new.z_inverse_transpose().to_owned());
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(z[(i, j)], old.z_entry(i, j), "n = {n}");
+                let zw: f64 = (0..n).map(|k| z[(k, i)] * w[(k, j)]).sum();
+                assert_eq!(zw, if i == j { 1.0 } else { 0.0 }, "Zᵀ Z⁻ᵀ = I, n = {n}");
+            }
+        }
+    }
+}
