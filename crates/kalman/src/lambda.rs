@@ -25,8 +25,9 @@
 //! permutation, the LᵀDL row updates and the back-transformation run on whole 4-wide chunks (one vector
 //! multiply and add each). The arithmetic is element for element that of the previous implementation:
 //! results bit-identical to it (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`). Instructions per
-//! solve (callgrind, `examples/profile`): engine epoch (q = 12, capacity 96) 56.0k → 45.7k, `lambda8`
-//! 34.1k → 28.4k, `lambda16` 145.8k → 120.6k, `lambda24` 438.2k → 376.4k.
+//! solve (callgrind, `examples/profile <workload> 1000` minus the set-up run with 0 iterations): engine
+//! epoch `engine_lambda` (q = 12, capacity 96) 56.1k → 45.8k, `engine_resolve` 70.4k → 60.1k, `lambda8`
+//! 37.3k → 31.5k, `lambda16` 148.9k → 123.8k, `lambda24` 441.3k → 379.5k.
 
 use std::sync::OnceLock;
 
