@@ -10,7 +10,7 @@ use rtkwave_core::constants::SPEED_OF_LIGHT_M_S;
 use rtkwave_core::{
     Ecef, EpochFlag, GpsEphemeris, GpsTime, KlobucharParams, ObsCode, ObsEpoch, ObsValue, SatId, SatObs,
 };
-use rtkwave_orbit::{broadcast, range_with_earth_rotation, EphemerisStore, SppConfig, SppSolver};
+use rtkwave_orbit::{broadcast, range_with_earth_rotation, EphemerisStore, EpochStates, SppConfig, SppSeed, SppSolver};
 
 #[path = "../tests/common/brdc.rs"]
 mod brdc;
@@ -78,6 +78,17 @@ fn bench(c: &mut Criterion) {
     c.bench_function("spp/epoch_seeded", |b| {
         b.iter(|| solver.solve(black_box(&epoch), &store, Some(&klob), Some(&seed)))
     });
+    // The engine's call: the epoch's states table, a seed with the clock (the previous solution), and without
+    // the post-fit pass (`SppConfig::post_fit`), which the engine does not use.
+    let mut states = EpochStates::with_capacity(64);
+    states.fill(&store, &epoch);
+    let seeded = SppSeed { pos_m: sol.pos_m + Ecef::new(0.4, -0.3, 0.2), clock_bias_s: Some(sol.clock_bias_s) };
+    for (name, post_fit) in [("spp/epoch_states_seeded", true), ("spp/epoch_states_seeded_no_post_fit", false)] {
+        let mut solver = SppSolver::new(SppConfig { post_fit, ..SppConfig::default() });
+        c.bench_function(name, |b| {
+            b.iter(|| solver.solve_with_states(black_box(&epoch), &store, &states, Some(&klob), Some(&seeded)))
+        });
+    }
 }
 
 criterion_group!(benches, bench);

@@ -103,7 +103,8 @@ pub fn clock_at(eph: &GpsEphemeris, t: GpsTime) -> Result<(f64, f64), OrbitError
 }
 
 /// Anomalies at one instant.
-struct KeplerState {
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct KeplerState {
     /// Time from ephemeris reference epoch t_k, s.
     tk_s: f64,
     /// Corrected mean motion n, rad/s.
@@ -120,7 +121,7 @@ fn kepler(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
 }
 
 /// [`kepler`] for a record that already passed [`validate`].
-fn kepler_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
+pub(crate) fn kepler_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
     let a_m = eph.sqrt_a * eph.sqrt_a;
     let n0 = (GM_GPS_M3_S2 / (a_m * a_m * a_m)).sqrt();
     let n_rad_s = n0 + eph.delta_n_rad_s;
@@ -165,6 +166,14 @@ pub fn sat_state(eph: &GpsEphemeris, t: GpsTime) -> Result<SatState, OrbitError>
 /// checks.
 pub(crate) fn sat_state_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<SatState, OrbitError> {
     let k = kepler_validated(eph, t)?;
+    Ok(state_from_kepler(eph, t, &k))
+}
+
+/// The rest of [`sat_state`] once Kepler's equation is solved ([`kepler_validated`] of the same `eph` and `t`):
+/// split so that a table of many satellites can solve all their Kepler equations first, then evaluate all
+/// their states (independent chains the CPU overlaps; the same arithmetic, the same bits).
+#[inline]
+pub(crate) fn state_from_kepler(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState) -> SatState {
     let e = eph.e;
     let (sin_e, cos_e) = k.ek_rad.sin_cos();
     let one_minus_ecos = 1.0 - e * cos_e;
@@ -206,8 +215,8 @@ pub(crate) fn sat_state_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<SatS
     let vy = xp_dot * so + yp_dot * ci * co - yp * si * co * inc_dot + omega_k_dot * x;
     let vz = yp_dot * si + yp * ci * inc_dot;
 
-    let (clock_bias_s, clock_drift) = clock_from(eph, t, &k);
-    Ok(SatState { sat: eph.sat, pos_m: Ecef::new(x, y, z), vel_m_s: Ecef::new(vx, vy, vz), clock_bias_s, clock_drift })
+    let (clock_bias_s, clock_drift) = clock_from(eph, t, k);
+    SatState { sat: eph.sat, pos_m: Ecef::new(x, y, z), vel_m_s: Ecef::new(vx, vy, vz), clock_bias_s, clock_drift }
 }
 
 #[cfg(test)]

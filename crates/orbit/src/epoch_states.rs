@@ -94,6 +94,8 @@ impl CachedSat {
 pub struct EpochStates {
     t_select: GpsTime,
     entries: Vec<CachedSat>,
+    /// Kepler solution of each entry, between the two passes of [`EpochStates::fill`].
+    kepler: Vec<broadcast::KeplerState>,
     /// GPS PRN → position in `entries` ([`NOT_CACHED`] when absent): an O(1) [`EpochStates::get`], which the
     /// double differences call four times per satellite (a binary search cost ≈ 80 instructions each).
     index: [u16; 256],
@@ -105,7 +107,12 @@ const NOT_CACHED: u16 = u16::MAX;
 impl EpochStates {
     /// An empty table with room for `capacity` satellites.
     pub fn with_capacity(capacity: usize) -> Self {
-        EpochStates { t_select: GpsTime::EPOCH, entries: Vec::with_capacity(capacity), index: [NOT_CACHED; 256] }
+        EpochStates {
+            t_select: GpsTime::EPOCH,
+            entries: Vec::with_capacity(capacity),
+            kepler: Vec::with_capacity(capacity),
+            index: [NOT_CACHED; 256],
+        }
     }
 
     /// Evaluates, for every GPS satellite of `epoch` with a plausible code and a usable record (selected at
@@ -117,6 +124,9 @@ impl EpochStates {
             self.index[e.state.sat.prn as usize] = NOT_CACHED;
         }
         self.entries.clear();
+        self.kepler.clear();
+        // Two passes (loop fission): Kepler's equation of every satellite, then every state and acceleration,
+        // so that the CPU overlaps the satellites' independent chains of libm calls (same bits as one pass).
         for obs in &epoch.sats {
             if obs.sat.constellation != Constellation::Gps {
                 continue;
@@ -133,13 +143,24 @@ impl EpochStates {
             let Ok(eph) = store.select(obs.sat, epoch.time) else { continue };
             let t_ref = epoch.time.add_s(-p_m / SPEED_OF_LIGHT_M_S);
             // The store's records were validated when it was built.
-            let Ok(state) = broadcast::sat_state_validated(eph, t_ref) else { continue };
-            let accel_m_s2 = ecef_acceleration_m_s2(&state.pos_m, &state.vel_m_s);
+            let Ok(k) = broadcast::kepler_validated(eph, t_ref) else { continue };
             let slot = &mut self.index[obs.sat.prn as usize];
             if *slot == NOT_CACHED && self.entries.len() < NOT_CACHED as usize {
                 *slot = self.entries.len() as u16;
             }
-            self.entries.push(CachedSat { t_ref, state, accel_m_s2, ephemeris: *eph });
+            self.kepler.push(k);
+            let state = SatState {
+                sat: obs.sat,
+                pos_m: Ecef::zeros(),
+                vel_m_s: Ecef::zeros(),
+                clock_bias_s: 0.0,
+                clock_drift: 0.0,
+            };
+            self.entries.push(CachedSat { t_ref, state, accel_m_s2: Ecef::zeros(), ephemeris: *eph });
+        }
+        for (e, k) in self.entries.iter_mut().zip(&self.kepler) {
+            e.state = broadcast::state_from_kepler(&e.ephemeris, e.t_ref, k);
+            e.accel_m_s2 = ecef_acceleration_m_s2(&e.state.pos_m, &e.state.vel_m_s);
         }
     }
 
