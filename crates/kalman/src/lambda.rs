@@ -251,7 +251,17 @@ impl Lambda {
         let _ = self.z_out.take();
         let _ = self.w_out.take();
         ltdl(q, &mut self.l, ld, &mut self.d, &mut self.s)?;
-        self.reduction();
+        match ld / 4 {
+            1 => self.reduction::<1>(),
+            2 => self.reduction::<2>(),
+            3 => self.reduction::<3>(),
+            4 => self.reduction::<4>(),
+            5 => self.reduction::<5>(),
+            6 => self.reduction::<6>(),
+            7 => self.reduction::<7>(),
+            8 => self.reduction::<8>(),
+            _ => self.reduction::<0>(),
+        }
         // ẑ = Zᵀ â.
         for j in 0..n {
             let c = self.zcol[j] * ld;
@@ -284,11 +294,13 @@ impl Lambda {
 
     /// Integer Gauss transformation making |L_ij| ≤ ½ (column j, pivot row i > j).
     ///
-    /// The column operations run on whole 4-row chunks (the compiler's 4-wide vectors): L_j −= μ L_i from
-    /// the chunk holding row i (rows j..i of L_i are zero, and x + (−μ)·0 = x), Z and W over the padded
-    /// column (rows n..ld zero and staying zero). Element for element the same arithmetic as before.
+    /// The column operations run on whole 4-row chunks (the compiler's 4-wide vectors): Z and W over the
+    /// padded column (rows n..ld zero and staying zero), L_j −= μ L_i over the whole column as well when the
+    /// chunk count `C` = ld/4 is a compile-time constant (fully unrolled), else from the chunk holding row i
+    /// (`C` = 0): rows above i of L_i are zero, and x + (−μ)·0 = x. Element for element the same arithmetic
+    /// as before.
     #[inline(always)]
-    fn gauss(&mut self, i: usize, j: usize) {
+    fn gauss<const C: usize>(&mut self, i: usize, j: usize) {
         let ld = self.ld;
         // SAFETY (all raw accesses below): i, j < n ≤ ld and every buffer holds at least ld² values
         // (checked in `reduction`); the two columns of each pair are distinct (i ≠ j, so zcol[i] ≠ zcol[j]).
@@ -296,9 +308,9 @@ impl Lambda {
         if mu != 0.0 {
             // L_j −= μ L_i (rows i..n), Z_j −= μ Z_i, W_i += μ W_j (Z and W on their physical columns).
             let (zi, zj) = unsafe { (*self.zcol.get_unchecked(i), *self.zcol.get_unchecked(j)) };
-            let chunks = ld / 4;
+            let chunks = if C == 0 { ld / 4 } else { C };
             unsafe {
-                let c0 = i / 4;
+                let c0 = if C == 0 { i / 4 } else { 0 };
                 let lp = self.l.as_mut_ptr();
                 chunk_axpy(lp.add(j * ld + 4 * c0), lp.add(i * ld + 4 * c0), -mu, chunks - c0);
                 let zp = self.z.as_mut_ptr();
@@ -311,7 +323,7 @@ impl Lambda {
 
     /// Permutes j and j+1, updating L and D (de Jonge & Tiberius 1996, eqs. 3.19–3.21).
     #[inline(always)]
-    fn perm(&mut self, j: usize, del: f64) {
+    fn perm<const C: usize>(&mut self, j: usize, del: f64) {
         let ld = self.ld;
         let lp = self.l.as_mut_ptr();
         // SAFETY (all raw accesses below): row and column indices are < n ≤ ld and L holds ld² values
@@ -336,8 +348,9 @@ impl Lambda {
         // Swap rows j+2..n of columns j and j+1 as whole chunks from the one holding row j (rows above j
         // are zero in both), then set the 2 × 2 diagonal block: [1, 0; λ, 1] in (j, j+1).
         unsafe {
-            let c0 = j / 4;
-            chunk_swap(lp.add(at(4 * c0, j)), lp.add(at(4 * c0, j + 1)), ld / 4 - c0);
+            let c0 = if C == 0 { j / 4 } else { 0 };
+            let chunks = if C == 0 { ld / 4 } else { C };
+            chunk_swap(lp.add(at(4 * c0, j)), lp.add(at(4 * c0, j + 1)), chunks - c0);
             *lp.add(at(j, j)) = 1.0;
             *lp.add(at(j + 1, j)) = lam;
             *lp.add(at(j, j + 1)) = 0.0;
@@ -351,9 +364,12 @@ impl Lambda {
     /// revisited instead of restarting from the end (symmetric pivoting); a final pass size-reduces every
     /// L_ij. The result satisfies the same conditions as the LAMBDA reduction of de Jonge & Tiberius (1996):
     /// |L_ij| ≤ ½ and D_k + L²_{k+1,k} D_{k+1} ≥ D_{k+1} − 1e-6 for every k. Z, Z⁻ᵀ start from the identity.
+    ///
+    /// `C` = ld/4 as a compile-time constant (the column operations fully unrolled), or 0 (any ld).
     #[inline(always)]
-    fn reduction(&mut self) {
+    fn reduction<const C: usize>(&mut self) {
         let (n, ld) = (self.n, self.ld);
+        assert!(C == 0 || 4 * C == ld, "reduction: chunk count");
         assert!(
             n <= ld
                 && ld.is_multiple_of(4)
@@ -379,14 +395,14 @@ impl Lambda {
         let mut k = n as isize - 2;
         while k >= 0 {
             let ku = k as usize;
-            self.gauss(ku + 1, ku);
+            self.gauss::<C>(ku + 1, ku);
             // SAFETY: ku + 1 < n (checked above against the capacities).
             let (l10, d0, d1) = unsafe {
                 (*self.l.get_unchecked(ku + 1 + ku * ld), *self.d.get_unchecked(ku), *self.d.get_unchecked(ku + 1))
             };
             let del = d0 + l10 * l10 * d1;
             if del + 1e-6 < d1 {
-                self.perm(ku, del);
+                self.perm::<C>(ku, del);
                 if ku + 2 < n {
                     k += 1;
                 }
@@ -396,7 +412,7 @@ impl Lambda {
         }
         for j in (0..n - 1).rev() {
             for i in (j + 1)..n {
-                self.gauss(i, j);
+                self.gauss::<C>(i, j);
             }
         }
     }

@@ -336,14 +336,16 @@ proptest! {
 }
 
 /// The engine sizes its solver for 96 ambiguities and solves q ≈ 8–16 (the buffers' stride follows q, not the
-/// capacity): same results as the previous implementation, bit for bit, with the candidates from Z⁻ᵀ, and the
+/// capacity; n > 32 takes the reduction with a run-time chunk count): same results as the previous
+/// implementation, bit for bit, with the candidates from Z⁻ᵀ, and the
 /// solver reused across sizes (stale values in the padded buffers must not leak into the next solve).
 #[test]
 fn identical_to_the_previous_implementation_engine_capacity() {
     let mut new = Lambda::with_capacity(96, 100_000);
     let mut old = LambdaV1::with_capacity(96, 100_000);
-    for (t, n) in [12usize, 5, 14, 16, 9, 13, 3, 24, 12, 7].into_iter().enumerate() {
-        let (a, q) = gnss_problem(n, 0x5eed_0000 + t as u64, 0.05 + 0.03 * t as f64);
+    for (t, n) in [12usize, 5, 14, 16, 9, 13, 3, 24, 12, 7, 36, 40, 12].into_iter().enumerate() {
+        let sigma_m = if n > 32 { 0.02 } else { 0.05 + 0.03 * t as f64 };
+        let (a, q) = gnss_problem(n, 0x5eed_0000 + t as u64, sigma_m);
         let (sn, so) = (new.solve(&a, q.as_ref()).unwrap(), old.solve(&a, q.as_ref()).unwrap());
         assert_eq!(new.best(), old.best(), "n = {n}");
         assert_eq!(new.second(), old.second(), "n = {n}");
