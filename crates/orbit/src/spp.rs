@@ -469,27 +469,43 @@ impl SppSolver {
         for (c, out) in self.candidates[..n_cand].iter().zip(&mut self.ranges[..n_cand]) {
             *out = range_with_earth_rotation(&rx, &c.sat_pos_m);
         }
+        let valid = |range: f64| !(range.is_nan() || range <= 0.0);
+        if let Some((geo, enu_rot, site)) = &frame {
+            // The atmosphere in three passes over the candidates (angles, ionosphere, troposphere and weight):
+            // each pass a set of independent libm chains, overlapped across satellites (same arithmetic).
+            for (c, &(range, sat_rot)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
+                if valid(range) {
+                    (c.azimuth_rad, c.elevation_rad) = azimuth_elevation_in(enu_rot, &(sat_rot - rx));
+                    c.below_mask = c.elevation_rad < cfg.elevation_mask_rad;
+                }
+            }
+            for (c, &(range, _)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
+                if valid(range) {
+                    c.iono_m = match klob {
+                        Some(k) if !c.below_mask => {
+                            let (az, el) = (c.azimuth_rad, c.elevation_rad);
+                            c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el)
+                        }
+                        _ => 0.0,
+                    };
+                }
+            }
+            for (c, &(range, _)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
+                if valid(range) {
+                    let el = c.elevation_rad;
+                    let s = el.sin();
+                    c.tropo_m = if cfg.troposphere && !c.below_mask { site.delay_from_sin_m(el, s) } else { 0.0 };
+                    let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);
+                    c.weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
+                }
+            }
+        }
         for (c, &(range, sat_rot)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
-            if range.is_nan() || range <= 0.0 {
+            if !valid(range) {
                 continue;
             }
             let los = (sat_rot - rx) / range;
-            if let Some((geo, enu_rot, site)) = &frame {
-                let (az, el) = azimuth_elevation_in(enu_rot, &(sat_rot - rx));
-                c.azimuth_rad = az;
-                c.elevation_rad = el;
-                c.below_mask = el < cfg.elevation_mask_rad;
-                c.iono_m = match klob {
-                    Some(k) if !c.below_mask => {
-                        c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el)
-                    }
-                    _ => 0.0,
-                };
-                let s = el.sin();
-                c.tropo_m = if cfg.troposphere && !c.below_mask { site.delay_from_sin_m(el, s) } else { 0.0 };
-                let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);
-                c.weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
-            } else if !on_earth {
+            if frame.is_none() && !on_earth {
                 (c.azimuth_rad, c.elevation_rad, c.iono_m, c.tropo_m, c.weight, c.below_mask) =
                     (0.0, std::f64::consts::FRAC_PI_2, 0.0, 0.0, 1.0, false);
             }
