@@ -156,7 +156,7 @@ impl Lambda {
             });
         }
         check_finite("LAMBDA a_hat", a_hat)?;
-        crate::dense::check_finite_view("LAMBDA Q_a", q)?;
+        // Q_â is checked for non-finite entries inside `ltdl` (before any use of it).
         self.n = n;
         let (norms, iterations) = self.run(a_hat, q)?;
         let ratio = if norms[0] > 0.0 { (norms[1] / norms[0]).min(RATIO_MAX) } else { RATIO_MAX };
@@ -250,17 +250,16 @@ impl Lambda {
         self.ld = ld;
         let _ = self.z_out.take();
         let _ = self.w_out.take();
-        ltdl(q, &mut self.l, ld, &mut self.d, &mut self.s)?;
         match ld / 4 {
-            1 => self.reduction::<1>(),
-            2 => self.reduction::<2>(),
-            3 => self.reduction::<3>(),
-            4 => self.reduction::<4>(),
-            5 => self.reduction::<5>(),
-            6 => self.reduction::<6>(),
-            7 => self.reduction::<7>(),
-            8 => self.reduction::<8>(),
-            _ => self.reduction::<0>(),
+            1 => self.decorrelate::<1>(q)?,
+            2 => self.decorrelate::<2>(q)?,
+            3 => self.decorrelate::<3>(q)?,
+            4 => self.decorrelate::<4>(q)?,
+            5 => self.decorrelate::<5>(q)?,
+            6 => self.decorrelate::<6>(q)?,
+            7 => self.decorrelate::<7>(q)?,
+            8 => self.decorrelate::<8>(q)?,
+            _ => self.decorrelate::<0>(q)?,
         }
         // ẑ = Zᵀ â.
         for j in 0..n {
@@ -290,6 +289,14 @@ impl Lambda {
             self.fixed.set(i, 1, acc1[i].round());
         }
         Ok((norms, iterations))
+    }
+
+    /// LᵀDL of Q_â and the reduction, for `C` = ld/4 chunks per column (0: any, at run time).
+    #[inline(always)]
+    fn decorrelate<const C: usize>(&mut self, q: MatRef<'_, f64>) -> Result<()> {
+        ltdl::<C>(q, &mut self.l, self.ld, &mut self.d, &mut self.s)?;
+        self.reduction::<C>();
+        Ok(())
     }
 
     /// Integer Gauss transformation making |L_ij| ≤ ½ (column j, pivot row i > j).
@@ -567,10 +574,17 @@ unsafe fn chunk_swap(x: *mut f64, y: *mut f64, chunks: usize) {
 /// entries past column j of row j being unused), then stored column-major in `l` (stride `ld`, rows n..ld
 /// and the upper triangle zero).
 #[inline(always)]
-pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut [f64], ld: usize, d: &mut [f64], scratch: &mut [f64]) -> Result<()> {
+pub(crate) fn ltdl<const C: usize>(
+    q: MatRef<'_, f64>,
+    l: &mut [f64],
+    ld: usize,
+    d: &mut [f64],
+    scratch: &mut [f64],
+) -> Result<()> {
     let n = q.nrows();
     assert!(
         q.ncols() == n
+            && (C == 0 || 4 * C == ld)
             && ld >= pad4(n)
             && ld.is_multiple_of(4)
             && scratch.len() >= ld * ld
@@ -579,12 +593,31 @@ pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut [f64], ld: usize, d: &mut [f64], 
         "ltdl: capacity"
     );
     let a = &mut scratch[..ld * ld];
-    // A = sym(Q), lower triangle, row-major.
-    for j in 0..n {
-        for i in j..n {
-            // SAFETY: i, j < n = the size of q.
-            a[i * ld + j] = 0.5 * unsafe { *q.get_unchecked(i, j) + *q.get_unchecked(j, i) };
+    // A = sym(Q), lower triangle, row-major. The sum of all q_ij + q_ji is finite unless an entry is not
+    // (or the sum overflows): only then is Q_â scanned for the non-finite entry to report.
+    let mut sum = 0.0;
+    if q.row_stride() == 1 {
+        let (qp, cs) = (q.as_ptr(), q.col_stride());
+        for j in 0..n {
+            for i in j..n {
+                // SAFETY: i, j < n = the size of q, unit row stride and column stride `cs`.
+                let t = unsafe { *qp.offset(i as isize + j as isize * cs) + *qp.offset(j as isize + i as isize * cs) };
+                sum += t;
+                a[i * ld + j] = 0.5 * t;
+            }
         }
+    } else {
+        for j in 0..n {
+            for i in j..n {
+                // SAFETY: i, j < n = the size of q.
+                let t = unsafe { *q.get_unchecked(i, j) + *q.get_unchecked(j, i) };
+                sum += t;
+                a[i * ld + j] = 0.5 * t;
+            }
+        }
+    }
+    if !f64::is_finite(sum) {
+        crate::dense::check_finite_view("LAMBDA Q_a", q)?;
     }
     let ap = a.as_mut_ptr();
     for i in (0..n).rev() {
@@ -620,10 +653,14 @@ pub(crate) fn ltdl(q: MatRef<'_, f64>, l: &mut [f64], ld: usize, d: &mut [f64], 
             }
         }
     }
+    let chunks = if C == 0 { ld / 4 } else { C };
     for j in 0..n {
         let col = &mut l[j * ld..(j + 1) * ld];
-        for (i, v) in col.iter_mut().enumerate() {
-            *v = if i >= j && i < n { a[i * ld + j] } else { 0.0 };
+        for c in col.chunks_exact_mut(4).take(chunks) {
+            c.copy_from_slice(&[0.0; 4]);
+        }
+        for i in j..n {
+            col[i] = a[i * ld + j];
         }
     }
     Ok(())
@@ -647,7 +684,7 @@ mod tests {
         let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
         let mut l = vec![0.0; 16];
         let mut d = vec![0.0; 3];
-        ltdl(q.as_ref(), &mut l, 4, &mut d, &mut [0.0; 16]).unwrap();
+        ltdl::<1>(q.as_ref(), &mut l, 4, &mut d, &mut [0.0; 16]).unwrap();
         let lv = MatRef::from_column_major_slice_with_stride(&l[..11], 3, 3, 4);
         let r = reconstruct(lv, &d);
         for i in 0..3 {

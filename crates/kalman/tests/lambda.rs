@@ -210,6 +210,26 @@ fn rejects_bad_input() {
     assert!(matches!(lam.solve(&[0.1], q.as_ref()), Err(rtkwave_kalman::KalmanError::DimensionMismatch { .. })));
     let q4 = Mat::<f64>::identity(4, 4);
     assert!(matches!(lam.solve(&[0.1; 4], q4.as_ref()), Err(rtkwave_kalman::KalmanError::CapacityExceeded { .. })));
+    // A non-finite entry of Q_â anywhere (upper or lower triangle, a pair summing to NaN), reported with its
+    // row-major index (the first in column order); huge finite entries whose sum overflows are not an error of that kind.
+    for (i, j, v) in
+        [(0usize, 1usize, f64::NAN), (2, 1, f64::INFINITY), (1, 1, f64::NEG_INFINITY), (0, 2, f64::INFINITY)]
+    {
+        let mut q = Mat::<f64>::identity(3, 3);
+        q[(i, j)] = v;
+        if i == 0 && j == 2 {
+            q[(2, 0)] = f64::NEG_INFINITY;
+        }
+        match lam.solve(&[0.1, 0.2, 0.3], q.as_ref()) {
+            Err(rtkwave_kalman::KalmanError::NonFinite { index, .. }) => {
+                assert_eq!(index, if i == 0 && j == 2 { 6 } else { i * 3 + j })
+            }
+            other => panic!("({i}, {j}) = {v}: {other:?}"),
+        }
+    }
+    let q = Mat::from_fn(3, 3, |i, j| if i == j { 1.5e308 } else { 0.0 });
+    let s = lam.solve(&[0.1, 0.2, 0.3], q.as_ref());
+    assert!(!matches!(s, Err(rtkwave_kalman::KalmanError::NonFinite { .. })), "{s:?}");
 }
 
 #[test]
