@@ -276,7 +276,13 @@ impl Engine {
             }
             _ => None,
         };
-        let spp = SppSolver::new(SppConfig { elevation_mask_rad: 10f64.to_radians(), ..SppConfig::default() });
+        // The engine reads the SPP's position and clock only (the seed of steps 2 and 3): no post-fit pass (its
+        // residuals and DOPs), which leaves position, clock and outcome bit for bit the same (`SppConfig::post_fit`).
+        let spp = SppSolver::new(SppConfig {
+            elevation_mask_rad: 10f64.to_radians(),
+            post_fit: false,
+            ..SppConfig::default()
+        });
         Ok(Engine {
             cfg,
             store,
