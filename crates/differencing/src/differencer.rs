@@ -25,6 +25,14 @@
 //! geometry; phase and code SDs in one pass with sin(e) once per receiver and satellite; no base azimuth (not
 //! reported); the base frame reused while the base does not move; the covariance written row by row instead of
 //! cleared first; joined/lost by a generation table; the slip tests' medians by insertion sort.
+//!
+//! The geometry of a receiver's satellites (step 2) runs by loop fission: the source lookups of all satellites
+//! ([`crate::geometry::emitted`]), then the Sagnac iterations of all, then the line of sight, asin and atan2 of
+//! all ([`ReceiverFrame::finish_all`]), instead of one satellite's whole chain of square roots, divisions and
+//! libm calls at a time, which the CPU could not overlap. Same operations per satellite, so the same bits (the
+//! UPC `.pos`/`.json` of `rtkwave solve` are byte-identical); 16.6 k → 16.9 k instructions per epoch for both
+//! receivers (callgrind, UPC L1+L2 Standard), less wall time (criterion `dd_form_upc_broadcast_L1+L2_cached`
+//! and the engine epoch: see `rtkwave_orbit::spp`'s module docs).
 
 use rtkwave_core::{Ecef, EpochFlag, ObsCode, ObsEpoch, SatId, SatObs};
 

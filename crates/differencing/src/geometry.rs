@@ -23,6 +23,10 @@
 //!    the epoch's true time) as δt_r = median_s (P_s − ρ_s + c δt^s_s) / c, whose error (the common
 //!    atmospheric delay, ~10–100 ns) does not enter the geometry.
 //!
+//! [`ReceiverFrame::satellite_with`] computes one satellite; [`emitted`] (step 1), [`ReceiverFrame::sagnac`]
+//! (step 2) and [`ReceiverFrame::finish_all`] (steps 2 and the angles for many satellites, by loop fission)
+//! are the same arithmetic split so that a receiver's satellites are computed stage by stage.
+//!
 //! No tropospheric or ionospheric model is applied: the layer is meant for short baselines where both cancel in
 //! the double differences to well below a centimetre.
 

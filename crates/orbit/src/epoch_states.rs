@@ -24,6 +24,12 @@
 //! 17.7 k after (the windowed [`EphemerisStore::select`], no re-validation of the store's records); the
 //! lookups [`EpochStates::get`] are a direct index by PRN (four per satellite and epoch in the double
 //! differences). Results bit-identical.
+//!
+//! `fill` runs in two passes (loop fission): Kepler's equation of every satellite, then every state
+//! ([`broadcast`]'s `state_from_kepler`, the rest of IS-GPS-200 Table 20-IV: four sin_cos and an atan2) and
+//! acceleration, so that the CPU overlaps the satellites' independent libm chains. Same operations, same bits;
+//! 19.1 k → 19.4 k instructions per epoch (callgrind, UPC L1+L2 Standard), less wall time (see
+//! [`crate::spp`]'s module docs for the engine epoch).
 
 use crate::emission::{check_pseudorange, emission_time_with, Emission};
 use crate::{broadcast, EphemerisStore, OrbitError};

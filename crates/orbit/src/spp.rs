@@ -30,6 +30,26 @@
 //! sin(e) for the weight and the troposphere); bit-identical. What remains is arithmetic the results depend on
 //! bit for bit: three Sagnac range iterations per satellite and linearisation, one atmosphere evaluation
 //! (two atan2, Klobuchar's trigonometry), the DOPs' sin/cos.
+//!
+//! That arithmetic is latency-bound (chains of square roots, divisions and libm calls per satellite), so
+//! the linearisation runs it by loop fission: first the ranges of all candidates, then (when
+//! evaluated) the angles of all, the Klobuchar delays of all, the troposphere and weights of all, then the
+//! normal equations in the same satellite order as before. The CPU overlaps the satellites' independent
+//! chains instead of running one satellite's whole chain at a time; every value is computed by the same
+//! operations, so the results are bit-identical (UPC `.pos`/`.json` of `rtkwave solve` and the `rtkwave spp`
+//! csv/json unchanged). Instructions barely move (26.4 k → 26.3 k per epoch, callgrind, UPC L1+L2 Standard);
+//! the wall time does (engine epoch below).
+//!
+//! [`SppConfig::post_fit`] = false (for a caller that uses only position and clock, like the engine) skips
+//! the third linearisation (the converged-residual pass) unless it would re-evaluate the atmosphere, and the
+//! DOPs: 26.3 k → 20.2 k instructions per epoch; position, clock, satellites used and the outcome are the same
+//! bits (unit test; the UPC `.pos`/`.json` of `rtkwave solve`, Standard and WAV, are byte-identical with the
+//! engine so configured). The default stays on, so `rtkwave spp` is unchanged.
+//!
+//! Whole engine epoch (`epoch` bench, per-epoch median, best of 3 sessions, UPC, busy 2-core machine), before
+//! → this module's, `EpochStates::fill`'s and the double differences' fission → also `post_fit: false` in the
+//! engine: Standard L1+L2 25.6 → 22.9 → 22.4 µs, Standard L1 17.4 → 15.2 → 14.7 µs, WAV L1 26.3 → 23.9 →
+//! 23.3 µs, WAV L1+L2 43.2 → 40.7 → 39.8 µs.
 
 use crate::emission::{range_with_earth_rotation, Emission};
 use crate::group_delay::{clock_bias_for_s, ClockSignal, GAMMA_L1_L2};
