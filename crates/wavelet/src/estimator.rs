@@ -454,7 +454,12 @@ impl SlidingEstimator {
                 self.shrunk = false;
                 self.plan_current = false;
                 self.recon_valid = false;
-                return Some(self.point.evaluate_shrunk_with(r1.approx(), |l| r1.detail(l), &self.lambdas, kind));
+                return Some(self.point.evaluate_shrunk_rotated(
+                    (r1.approx(), r1.approx_rotation()),
+                    |l| (r1.detail(l), r1.detail_rotation(l)),
+                    &self.lambdas,
+                    kind,
+                ));
             }
             Fast::Streams { sliding, mad } => {
                 // When full, `head` points at the oldest sample. The lengths match by construction, so this

@@ -60,27 +60,21 @@ fn median_abs_near(d: &[f64], pivot: f64, scratch: &mut [f64]) -> f64 {
     if n <= SMALL {
         return median_small(d);
     }
-    #[cfg(target_arch = "x86_64")]
-    let near = if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (just checked; the detection result is cached by std).
-        unsafe { near_avx2(d, pivot, a) }
-    } else {
-        near_scalar(d, pivot, a)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let near = near_scalar(d, pivot, a);
+    let (c, nan) = count_below(d, pivot, a);
     let (r_lo, r_hi) = ((n - 1) / 2, n / 2);
-    let c = near.below;
-    // ranks c − NEAR … c + NEAR − 1 are `window[r + NEAR − c]`
-    let (lower, upper) = if near.nan || r_lo + NEAR < c || c + NEAR <= r_hi {
-        far(a, r_lo, r_hi)
-    } else {
-        let mut window = [0.0; 2 * NEAR];
-        for k in 0..NEAR {
-            window[NEAR - 1 - k] = near.top[k];
-            window[NEAR + k] = near.bottom[k];
-        }
-        (window[r_lo + NEAR - c], window[r_hi + NEAR - c])
+    // from the values below the pivot: the `below` largest (ranks c − 1, c − 2, …); from those at or above it:
+    // the `above` smallest (ranks c, c + 1, …); below + above = r_hi − r_lo + 1 unless one is 0
+    let below = c.saturating_sub(r_lo);
+    let above = (r_hi + 1).saturating_sub(c);
+    let (lower, upper) = match (nan, below, above) {
+        (true, ..) => far(a, r_lo, r_hi),
+        (_, 1, 1) => ranks(&lists::<1, 1>(a, pivot), c, r_lo, r_hi),
+        (_, 0, 1) => ranks(&lists::<0, 1>(a, pivot), c, r_lo, r_hi),
+        (_, 1, 0) => ranks(&lists::<1, 0>(a, pivot), c, r_lo, r_hi),
+        (_, 0, 2) => ranks(&lists::<0, 2>(a, pivot), c, r_lo, r_hi),
+        (_, 2, 0) => ranks(&lists::<2, 0>(a, pivot), c, r_lo, r_hi),
+        (_, 0..=NEAR, 0..=NEAR) => ranks(&lists::<NEAR, NEAR>(a, pivot), c, r_lo, r_hi),
+        _ => far(a, r_lo, r_hi),
     };
     if n % 2 == 1 {
         upper
@@ -89,14 +83,18 @@ fn median_abs_near(d: &[f64], pivot: f64, scratch: &mut [f64]) -> f64 {
     }
 }
 
-/// What one pass over `|d|` around a pivot π finds: the count below π, the [`NEAR`] largest values below it
-/// (descending, `−∞` where fewer), the [`NEAR`] smallest at or above it (ascending, `+∞` where fewer), and
-/// whether some value is NaN (then the others are meaningless).
-struct Near {
-    below: usize,
-    top: [f64; NEAR],
-    bottom: [f64; NEAR],
-    nan: bool,
+/// The values of ranks `r_lo`, `r_hi` (within B below and A at or above the c-th) from the lists.
+#[inline(always)]
+fn ranks<const B: usize, const A: usize>(l: &Lists<B, A>, c: usize, r_lo: usize, r_hi: usize) -> (f64, f64) {
+    let at = |r: usize| if r < c { l.top.get(c - 1 - r) } else { l.bottom.get(r - c) };
+    (at(r_lo).copied().unwrap_or(0.0), at(r_hi).copied().unwrap_or(0.0))
+}
+
+/// The B largest values below a pivot π (descending, `−∞` where fewer) and the A smallest at or above it
+/// (ascending, `+∞` where fewer).
+struct Lists<const B: usize, const A: usize> {
+    top: [f64; B],
+    bottom: [f64; A],
 }
 
 /// `max` and `min` of two values that are not NaN, as one `maxsd`/`minsd` each (no branch).
@@ -118,49 +116,38 @@ fn min2(a: f64, b: f64) -> f64 {
     }
 }
 
-/// [`Near`] of `d` around `pivot`, writing `|d|` to `a`, without a data-dependent branch: each value goes
-/// through a fixed insertion network into the top list (or `−∞` does) and into the bottom list (or `+∞`).
-#[inline(always)]
-fn near_scalar(d: &[f64], pivot: f64, a: &mut [f64]) -> Near {
-    let mut near = Near { below: 0, top: [f64::NEG_INFINITY; NEAR], bottom: [f64::INFINITY; NEAR], nan: false };
-    scalar_into(&mut near, d, pivot, a);
-    near
+/// `a = |d|`, the number of values below `pivot` and whether one is NaN (no data-dependent branch).
+#[inline]
+fn count_below(d: &[f64], pivot: f64, a: &mut [f64]) -> (usize, bool) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (just checked; the detection result is cached by std).
+        return unsafe { count_below_avx2(d, pivot, a) };
+    }
+    count_below_scalar(d, pivot, a)
 }
 
 #[inline(always)]
-fn scalar_into(near: &mut Near, d: &[f64], pivot: f64, a: &mut [f64]) {
+fn count_below_scalar(d: &[f64], pivot: f64, a: &mut [f64]) -> (usize, bool) {
+    let (mut c, mut nan) = (0, false);
     for (o, v) in a.iter_mut().zip(d) {
         let v = v.abs();
         *o = v;
-        near.nan |= v.is_nan();
-        let lt = v < pivot;
-        near.below += lt as usize;
-        let mut x = if lt { v } else { f64::NEG_INFINITY };
-        let mut y = if lt { f64::INFINITY } else { v };
-        for k in 0..NEAR {
-            let t = near.top[k];
-            near.top[k] = max2(t, x);
-            x = min2(t, x);
-            let b = near.bottom[k];
-            near.bottom[k] = min2(b, y);
-            y = max2(b, y);
-        }
+        nan |= v.is_nan();
+        c += (v < pivot) as usize;
     }
+    (c, nan)
 }
 
-/// [`near_scalar`] four lanes at a time (one insertion network per lane, merged at the end).
+/// [`count_below_scalar`] four lanes at a time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn near_avx2(d: &[f64], pivot: f64, a: &mut [f64]) -> Near {
+unsafe fn count_below_avx2(d: &[f64], pivot: f64, a: &mut [f64]) -> (usize, bool) {
     use std::arch::x86_64::*;
     let n = d.len().min(a.len());
     let quads = n / 4;
     let sign = _mm256_set1_pd(-0.0);
     let pv = _mm256_set1_pd(pivot);
-    let ninf = _mm256_set1_pd(f64::NEG_INFINITY);
-    let pinf = _mm256_set1_pd(f64::INFINITY);
-    let mut top = [ninf; NEAR];
-    let mut bottom = [pinf; NEAR];
     let mut count = _mm256_setzero_si256();
     let mut nan = _mm256_setzero_pd();
     for q in 0..quads {
@@ -168,60 +155,96 @@ unsafe fn near_avx2(d: &[f64], pivot: f64, a: &mut [f64]) -> Near {
         let v = _mm256_andnot_pd(sign, _mm256_loadu_pd(d.as_ptr().add(4 * q)));
         _mm256_storeu_pd(a.as_mut_ptr().add(4 * q), v);
         nan = _mm256_or_pd(nan, _mm256_cmp_pd::<_CMP_UNORD_Q>(v, v));
+        // the mask is −1 per lane below the pivot
+        count = _mm256_sub_epi64(count, _mm256_castpd_si256(_mm256_cmp_pd::<_CMP_LT_OQ>(v, pv)));
+    }
+    let mut counts = [0i64; 4];
+    _mm256_storeu_si256(counts.as_mut_ptr().cast(), count);
+    let done = 4 * quads;
+    let (c, t) = match (d.get(done..n), a.get_mut(done..n)) {
+        (Some(d), Some(a)) => count_below_scalar(d, pivot, a),
+        _ => (0, false),
+    };
+    (counts.iter().sum::<i64>() as usize + c, t || _mm256_movemask_pd(nan) != 0)
+}
+
+/// [`Lists`] of the values `a` (not NaN) around `pivot`, without a data-dependent branch: each value goes
+/// through a fixed min/max insertion network into the top list (or `−∞` does) and into the bottom list (or `+∞`).
+#[inline]
+fn lists<const B: usize, const A: usize>(a: &[f64], pivot: f64) -> Lists<B, A> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (just checked).
+        return unsafe { lists_avx2(a, pivot) };
+    }
+    let mut l = Lists { top: [f64::NEG_INFINITY; B], bottom: [f64::INFINITY; A] };
+    lists_scalar_into(&mut l, a, pivot);
+    l
+}
+
+#[inline(always)]
+fn lists_scalar_into<const B: usize, const A: usize>(l: &mut Lists<B, A>, a: &[f64], pivot: f64) {
+    for &v in a {
+        let lt = v < pivot;
+        let mut x = if lt { v } else { f64::NEG_INFINITY };
+        let mut y = if lt { f64::INFINITY } else { v };
+        for t in l.top.iter_mut() {
+            (*t, x) = (max2(*t, x), min2(*t, x));
+        }
+        for b in l.bottom.iter_mut() {
+            (*b, y) = (min2(*b, y), max2(*b, y));
+        }
+    }
+}
+
+/// [`lists`] four lanes at a time (one insertion network per lane, merged at the end).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lists_avx2<const B: usize, const A: usize>(a: &[f64], pivot: f64) -> Lists<B, A> {
+    use std::arch::x86_64::*;
+    let quads = a.len() / 4;
+    let pv = _mm256_set1_pd(pivot);
+    let ninf = _mm256_set1_pd(f64::NEG_INFINITY);
+    let pinf = _mm256_set1_pd(f64::INFINITY);
+    let mut top = [ninf; B];
+    let mut bottom = [pinf; A];
+    for q in 0..quads {
+        // SAFETY: 4q + 3 < a.len().
+        let v = _mm256_loadu_pd(a.as_ptr().add(4 * q));
         let lt = _mm256_cmp_pd::<_CMP_LT_OQ>(v, pv);
-        count = _mm256_sub_epi64(count, _mm256_castpd_si256(lt));
         let mut x = _mm256_blendv_pd(ninf, v, lt);
         let mut y = _mm256_blendv_pd(v, pinf, lt);
-        for k in 0..NEAR {
-            let t = top[k];
-            top[k] = _mm256_max_pd(t, x);
-            x = _mm256_min_pd(t, x);
-            let b = bottom[k];
-            bottom[k] = _mm256_min_pd(b, y);
-            y = _mm256_max_pd(b, y);
+        for t in top.iter_mut() {
+            (*t, x) = (_mm256_max_pd(*t, x), _mm256_min_pd(*t, x));
+        }
+        for b in bottom.iter_mut() {
+            (*b, y) = (_mm256_min_pd(*b, y), _mm256_max_pd(*b, y));
         }
     }
     // merge the lanes: insert the other half's lists (then the other pair's), the i-th value from position i on
-    merge_lanes(&mut top, &mut bottom, |v| _mm256_permute2f128_pd::<1>(v, v));
-    merge_lanes(&mut top, &mut bottom, |v| _mm256_permute_pd::<0b0101>(v));
-    let mut counts = [0i64; 4];
-    _mm256_storeu_si256(counts.as_mut_ptr().cast(), count);
-    let mut near = Near {
-        below: counts.iter().sum::<i64>() as usize,
-        top: top.map(|v| _mm256_cvtsd_f64(v)),
-        bottom: bottom.map(|v| _mm256_cvtsd_f64(v)),
-        nan: _mm256_movemask_pd(nan) != 0,
-    };
-    let done = 4 * quads;
-    if let (Some(d), Some(a)) = (d.get(done..n), a.get_mut(done..n)) {
-        scalar_into(&mut near, d, pivot, a);
-    }
-    near
-}
-
-/// Merge each lane's sorted lists with those of the lane `swap` brings to it.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn merge_lanes(
-    top: &mut [std::arch::x86_64::__m256d; NEAR],
-    bottom: &mut [std::arch::x86_64::__m256d; NEAR],
-    swap: impl Fn(std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d,
-) {
-    use std::arch::x86_64::*;
-    let (other_top, other_bottom) = (top.map(&swap), bottom.map(&swap));
-    for i in 0..NEAR {
-        // the i-th largest of the other list has i values of the merged list above it
-        let (mut x, mut y) = (other_top[i], other_bottom[i]);
-        for k in i..NEAR {
-            let t = top[k];
-            top[k] = _mm256_max_pd(t, x);
-            x = _mm256_min_pd(t, x);
-            let b = bottom[k];
-            bottom[k] = _mm256_min_pd(b, y);
-            y = _mm256_max_pd(b, y);
+    // (the i-th of the other list has i values of the merged list above it)
+    for step in 0..2 {
+        let swap =
+            |v: __m256d| if step == 0 { _mm256_permute2f128_pd::<1>(v, v) } else { _mm256_permute_pd::<0b0101>(v) };
+        let (other_top, other_bottom) = (top.map(swap), bottom.map(swap));
+        for (i, &o) in other_top.iter().enumerate() {
+            let mut x = o;
+            for t in top.iter_mut().skip(i) {
+                (*t, x) = (_mm256_max_pd(*t, x), _mm256_min_pd(*t, x));
+            }
+        }
+        for (i, &o) in other_bottom.iter().enumerate() {
+            let mut y = o;
+            for b in bottom.iter_mut().skip(i) {
+                (*b, y) = (_mm256_min_pd(*b, y), _mm256_max_pd(*b, y));
+            }
         }
     }
+    let mut l = Lists { top: top.map(|v| _mm256_cvtsd_f64(v)), bottom: bottom.map(|v| _mm256_cvtsd_f64(v)) };
+    if let Some(rest) = a.get(4 * quads..) {
+        lists_scalar_into(&mut l, rest, pivot);
+    }
+    l
 }
 
 /// Bands of at most this many coefficients are sorted outright (sorting network, no pivot).
@@ -306,6 +329,7 @@ mod tests {
         };
         let mut s1 = [0.0; 80];
         let mut s2 = [0.0; 80];
+        let mut s3 = [0.0; 80];
         for n in 1..70 {
             for round in 0..40 {
                 let d: Vec<f64> =
@@ -319,18 +343,20 @@ mod tests {
                 {
                     let got = median_abs_near(&d, pivot, &mut s2);
                     assert_eq!(got.to_bits(), expected.to_bits(), "n={n} pivot={pivot} {d:?}");
-                    // the 4-lane pass finds the same as the scalar one
+                    // the 4-lane passes find the same as the scalar ones
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx2") {
-                        let s = near_scalar(&d, pivot, &mut s2);
+                        let s = count_below_scalar(&d, pivot, &mut s2);
                         // SAFETY: AVX2 detected.
-                        let v = unsafe { near_avx2(&d, pivot, &mut s2) };
-                        let bits = |x: [f64; NEAR]| x.map(f64::to_bits);
-                        assert_eq!((s.below, s.nan), (v.below, v.nan), "n={n} pivot={pivot}");
-                        if !s.nan {
-                            assert_eq!(bits(s.top), bits(v.top), "n={n} pivot={pivot}");
-                            assert_eq!(bits(s.bottom), bits(v.bottom), "n={n} pivot={pivot}");
-                        }
+                        let v = unsafe { count_below_avx2(&d, pivot, &mut s3) };
+                        assert_eq!(s, v, "n={n} pivot={pivot}");
+                        let mut l = Lists { top: [f64::NEG_INFINITY; NEAR], bottom: [f64::INFINITY; 3] };
+                        lists_scalar_into(&mut l, &s2[..n], pivot);
+                        // SAFETY: AVX2 detected.
+                        let lv: Lists<NEAR, 3> = unsafe { lists_avx2(&s2[..n], pivot) };
+                        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&l.top), bits(&lv.top), "n={n} pivot={pivot}");
+                        assert_eq!(bits(&l.bottom), bits(&lv.bottom), "n={n} pivot={pivot}");
                     }
                 }
             }

@@ -117,6 +117,36 @@ impl PointSynthesis {
         sum
     }
 
+    /// [`PointSynthesis::evaluate_shrunk_with`] for bands held rotated: coefficient i of a band `(c, rot)` is
+    /// `c[(rot + i) mod c.len()]` (`rot < c.len()`); the same terms in the same order, so the same bits as the
+    /// unrotated bands would give.
+    pub(crate) fn evaluate_shrunk_rotated<'a>(
+        &self,
+        approx: (&[f64], usize),
+        detail: impl Fn(usize) -> (&'a [f64], usize),
+        lambdas: &[Option<f64>],
+        kind: ThresholdKind,
+    ) -> f64 {
+        #[inline(always)]
+        fn at(c: &[f64], rot: usize, i: usize) -> f64 {
+            let j = rot + i;
+            let j = if j >= c.len() { j - c.len() } else { j };
+            c.get(j).copied().unwrap_or(0.0)
+        }
+        let (a, rot) = approx;
+        let mut sum: f64 = self.approx.iter().map(|&(i, w)| w * at(a, rot, i)).sum();
+        for (level, weights) in self.details.iter().enumerate() {
+            let (c, rot) = detail(level + 1);
+            sum += match lambdas.get(level).copied().flatten() {
+                Some(lambda) => {
+                    weights.iter().map(|&(i, w)| w * shrink_value(at(c, rot, i), lambda, kind)).sum::<f64>()
+                }
+                None => weights.iter().map(|&(i, w)| w * at(c, rot, i)).sum::<f64>(),
+            };
+        }
+        sum
+    }
+
     /// Indices of the coarsest approximation the form reads (ascending).
     pub(crate) fn approx_indices(&self) -> impl Iterator<Item = usize> + '_ {
         self.approx.iter().map(|&(i, _)| i)

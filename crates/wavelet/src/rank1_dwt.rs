@@ -59,8 +59,12 @@ struct Band {
     /// Coefficient k of the window starting at slot p is `D[(p + offset + stride·k) mod N]`.
     offset: usize,
     stride: usize,
-    /// The coefficients of the last window decomposed, in window order.
+    /// The coefficients of the last window decomposed, in ring order: coefficient k of the window is
+    /// `coeffs[(rot + k) mod m]` (m = `coeffs.len()`). The window's positions `(p + offset + stride·k) mod N`
+    /// are all those of one phase `r` (mod stride) of the ring, so they are read in one pass without a wrap,
+    /// `coeffs[i] = D[r + stride·i]`, and the window order is a rotation of that.
     coeffs: Vec<f64>,
+    rot: usize,
 }
 
 impl Band {
@@ -78,28 +82,41 @@ impl Band {
         }
     }
 
-    /// Copy the coefficients of the window starting at slot p into `coeffs`: positions `b, b + stride, …` up to
-    /// N, then on from the wrapped position.
+    /// Copy the coefficients of the window starting at slot p into `coeffs` (ring order, see there): the
+    /// phase `r = b mod stride` of the band, `b = (p + offset) mod N` the position of the window's first one.
     #[inline(always)]
     fn gather(&mut self, p: usize) {
         let (stride, m) = (self.stride, self.coeffs.len());
         let n = m * stride;
-        let (lo, hi) = self.buf.split_at(n);
         let mut b = p + self.offset;
         while b >= n {
             b -= n;
         }
-        let k1 = (n - b).div_ceil(stride).min(m);
-        let (first, second) = self.coeffs.split_at_mut(k1);
-        let mut i = b;
-        for c in first {
-            *c = lo[i] + hi[i];
-            i += stride;
+        // the stride is a power of two
+        let (r, rot) = (b & (stride - 1), b >> stride.trailing_zeros());
+        self.rot = rot;
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 detected (the function checks its reads against the buffer's length).
+            unsafe { gather_avx2(&mut self.coeffs, &self.buf, r, n, stride) };
+            return;
         }
-        let mut i = i.saturating_sub(n);
-        for c in second {
-            *c = lo[i] + hi[i];
-            i += stride;
+        let (lo, hi) = self.buf.split_at(n);
+        let (Some(lo), Some(hi)) = (lo.get(r..), hi.get(r..)) else { return };
+        for ((c, l), h) in self.coeffs.iter_mut().zip(lo.iter().step_by(stride)).zip(hi.iter().step_by(stride)) {
+            *c = l + h;
+        }
+    }
+
+    /// Where coefficient k (< m) of the window sits in `coeffs`.
+    #[inline(always)]
+    fn slot_of(&self, k: usize) -> usize {
+        let i = self.rot + k;
+        let m = self.coeffs.len();
+        if i >= m {
+            i - m
+        } else {
+            i
         }
     }
 
@@ -136,6 +153,37 @@ fn add_all(bands: &mut [Band], p: usize, delta: f64) {
 #[target_feature(enable = "avx2")]
 unsafe fn add_all_avx2(bands: &mut [Band], p: usize, delta: f64) {
     add_all(bands, p, delta);
+}
+
+/// `c[i] = buf[r + s·i] + buf[n + r + s·i]` for i < `c.len()` (s the stride): with s = 2 and a multiple of 4
+/// values, four at a time from contiguous loads (the odd positions are loaded and dropped), otherwise one at a
+/// time without bounds checks (one check of the whole range first); the same additions as the scalar loop of
+/// [`Band::gather`], so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gather_avx2(c: &mut [f64], buf: &[f64], r: usize, n: usize, stride: usize) {
+    use std::arch::x86_64::*;
+    let m = c.len();
+    if m == 0 || n + r + stride * (m - 1) >= buf.len() {
+        return;
+    }
+    let (l, h, o) = (buf.as_ptr().add(r), buf.as_ptr().add(n + r), c.as_mut_ptr());
+    if stride != 2 || m % 4 != 0 || n + r + 2 * m > buf.len() {
+        for i in 0..m {
+            // SAFETY: n + r + stride·i < buf.len() (checked above), i < m.
+            *o.add(i) = *l.add(stride * i) + *h.add(stride * i);
+        }
+        return;
+    }
+    // the loads reach n + r + 2m − 1 < buf.len() (checked above)
+    for q in 0..m / 4 {
+        // SAFETY: n + r + 8q + 7 < n + r + 2m ≤ buf.len(), 4q + 3 < m.
+        let s0 = _mm256_add_pd(_mm256_loadu_pd(l.add(8 * q)), _mm256_loadu_pd(h.add(8 * q)));
+        let s1 = _mm256_add_pd(_mm256_loadu_pd(l.add(8 * q + 4)), _mm256_loadu_pd(h.add(8 * q + 4)));
+        // [s0₀, s1₀, s0₂, s1₂] → [s0₀, s0₂, s1₀, s1₂]
+        let v = _mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_unpacklo_pd(s0, s1));
+        _mm256_storeu_pd(o.add(4 * q), v);
+    }
 }
 
 /// `ext[i] = src[(i + shift) mod N]` (N = `src.len()`, `shift < N`).
@@ -210,6 +258,7 @@ impl Rank1Dwt {
             offset: offset % n,
             stride,
             coeffs: vec![0.0; n / stride],
+            rot: 0,
         };
         let mut bands: Vec<Band> = (1..=levels).map(|j| band(o * ((1 << j) - 1), 1 << j)).collect();
         bands.push(band(o * ((1 << levels) - 1), 1 << levels));
@@ -289,9 +338,17 @@ impl Rank1Dwt {
         match &self.approx_needed {
             None => approx.gather(p),
             Some(ks) => {
+                // the rotation of a full gather (whose other coefficients are left stale)
+                let n = self.n;
+                let mut b = p + approx.offset;
+                while b >= n {
+                    b -= n;
+                }
+                approx.rot = b >> approx.stride.trailing_zeros();
                 for &k in ks {
                     let v = approx.value(p, k);
-                    if let Some(c) = approx.coeffs.get_mut(k) {
+                    let i = approx.slot_of(k);
+                    if let Some(c) = approx.coeffs.get_mut(i) {
                         *c = v;
                     }
                 }
@@ -349,7 +406,9 @@ impl Rank1Dwt {
         self.slot
     }
 
-    /// Detail coefficients of `level` (1 = finest) of the last window decomposed (empty outside the depth).
+    /// Detail coefficients of `level` (1 = finest) of the last window decomposed (empty outside the depth), in
+    /// ring order: coefficient k of the window is at `(detail_rotation(level) + k) mod len` (the medians and
+    /// counts do not depend on the order).
     pub(crate) fn detail(&self, level: usize) -> &[f64] {
         match level.checked_sub(1) {
             Some(li) if li + 1 < self.bands.len() => &self.bands[li].coeffs,
@@ -357,18 +416,33 @@ impl Rank1Dwt {
         }
     }
 
-    /// Coarsest approximation of the last window decomposed.
+    /// Rotation of [`Rank1Dwt::detail`] (0 outside the depth).
+    pub(crate) fn detail_rotation(&self, level: usize) -> usize {
+        match level.checked_sub(1) {
+            Some(li) if li + 1 < self.bands.len() => self.bands[li].rot,
+            _ => 0,
+        }
+    }
+
+    /// Coarsest approximation of the last window decomposed, in ring order (as [`Rank1Dwt::detail`]).
     pub(crate) fn approx(&self) -> &[f64] {
         self.bands.last().map_or(&[], |b| &b.coeffs)
     }
 
-    /// Copy the last window's coefficients into `plan` (the plan given to [`Rank1Dwt::new`], or a clone).
+    /// Rotation of [`Rank1Dwt::approx`].
+    pub(crate) fn approx_rotation(&self) -> usize {
+        self.bands.last().map_or(0, |b| b.rot)
+    }
+
+    /// Copy the last window's coefficients into `plan` (the plan given to [`Rank1Dwt::new`], or a clone), in
+    /// window order.
     pub(crate) fn write_to(&self, plan: &mut Dwt) {
         for level in 1..self.bands.len() {
-            if let Some(d) = plan.detail_mut(level) {
-                let src = self.detail(level);
-                if src.len() == d.len() {
-                    d.copy_from_slice(src);
+            if let (Some(d), Some(b)) = (plan.detail_mut(level), self.bands.get(level - 1)) {
+                if b.coeffs.len() == d.len() {
+                    for (k, v) in d.iter_mut().enumerate() {
+                        *v = b.coeffs[b.slot_of(k)];
+                    }
                 }
             }
         }
