@@ -133,6 +133,12 @@ impl Lambda {
     /// Solves the ILS problem for float ambiguities `a_hat` (cycles) with covariance `q` (n × n, cycles²,
     /// symmetric positive definite; the symmetric part is used).
     pub fn solve(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<IlsSummary> {
+        self.solve_with(a_hat, q, false)
+    }
+
+    /// [`Lambda::solve`], optionally on the portable instantiation even when the CPU has AVX2 (tests).
+    #[inline(always)]
+    fn solve_with(&mut self, a_hat: &[f64], q: MatRef<'_, f64>, portable: bool) -> Result<IlsSummary> {
         let n = a_hat.len();
         if n == 0 {
             return Err(KalmanError::DimensionMismatch {
@@ -158,7 +164,7 @@ impl Lambda {
         check_finite("LAMBDA a_hat", a_hat)?;
         // Q_â is checked for non-finite entries inside `ltdl` (before any use of it).
         self.n = n;
-        let (norms, iterations) = self.run(a_hat, q)?;
+        let (norms, iterations) = self.run(a_hat, q, portable)?;
         let ratio = if norms[0] > 0.0 { (norms[1] / norms[0]).min(RATIO_MAX) } else { RATIO_MAX };
         Ok(IlsSummary {
             n,
@@ -228,38 +234,39 @@ impl Lambda {
 
     /// LᵀDL, reduction, search and back-transformation; the AVX2 instantiation when the CPU has it (the
     /// same operations in the same order: bit-identical results, `floor` becomes one instruction).
-    fn run(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
+    fn run(&mut self, a_hat: &[f64], q: MatRef<'_, f64>, portable: bool) -> Result<([f64; 2], usize)> {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if !portable && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of `run_avx2`.
             return unsafe { self.run_avx2(a_hat, q) };
         }
-        self.run_inline(a_hat, q)
+        self.run_inline::<false>(a_hat, q)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn run_avx2(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
-        self.run_inline(a_hat, q)
+        self.run_inline::<true>(a_hat, q)
     }
 
+    /// `AVX`: called from the AVX2 instantiation (AVX2 intrinsics allowed).
     #[inline(always)]
-    fn run_inline(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
+    fn run_inline<const AVX: bool>(&mut self, a_hat: &[f64], q: MatRef<'_, f64>) -> Result<([f64; 2], usize)> {
         let n = self.n;
         let ld = pad4(n);
         self.ld = ld;
         let _ = self.z_out.take();
         let _ = self.w_out.take();
         match ld / 4 {
-            1 => self.decorrelate::<1>(q)?,
-            2 => self.decorrelate::<2>(q)?,
-            3 => self.decorrelate::<3>(q)?,
-            4 => self.decorrelate::<4>(q)?,
-            5 => self.decorrelate::<5>(q)?,
-            6 => self.decorrelate::<6>(q)?,
-            7 => self.decorrelate::<7>(q)?,
-            8 => self.decorrelate::<8>(q)?,
-            _ => self.decorrelate::<0>(q)?,
+            1 => self.decorrelate::<1, AVX>(q)?,
+            2 => self.decorrelate::<2, AVX>(q)?,
+            3 => self.decorrelate::<3, AVX>(q)?,
+            4 => self.decorrelate::<4, AVX>(q)?,
+            5 => self.decorrelate::<5, AVX>(q)?,
+            6 => self.decorrelate::<6, AVX>(q)?,
+            7 => self.decorrelate::<7, AVX>(q)?,
+            8 => self.decorrelate::<8, AVX>(q)?,
+            _ => self.decorrelate::<0, AVX>(q)?,
         }
         // ẑ = Zᵀ â.
         for j in 0..n {
@@ -277,12 +284,8 @@ impl Lambda {
         for k in 0..n {
             let w = &self.w[self.zcol[k] * ld..(self.zcol[k] + 1) * ld];
             let (u0, u1) = (c0[k], c1[k]);
-            for ((x0, x1), y) in acc0.chunks_exact_mut(4).zip(acc1.chunks_exact_mut(4)).zip(w.chunks_exact(4)) {
-                for r in 0..4 {
-                    x0[r] += y[r] * u0;
-                    x1[r] += y[r] * u1;
-                }
-            }
+            // SAFETY: the three pointers cover ld values each (distinct buffers); ld is a multiple of 4.
+            unsafe { chunk_axpy2(acc0.as_mut_ptr(), acc1.as_mut_ptr(), w.as_ptr(), u0, u1, ld / 4) };
         }
         for i in 0..n {
             self.fixed.set(i, 0, acc0[i].round());
@@ -293,9 +296,9 @@ impl Lambda {
 
     /// LᵀDL of Q_â and the reduction, for `C` = ld/4 chunks per column (0: any, at run time).
     #[inline(always)]
-    fn decorrelate<const C: usize>(&mut self, q: MatRef<'_, f64>) -> Result<()> {
+    fn decorrelate<const C: usize, const AVX: bool>(&mut self, q: MatRef<'_, f64>) -> Result<()> {
         ltdl::<C>(q, &mut self.l, self.ld, &mut self.d, &mut self.s)?;
-        self.reduction::<C>();
+        self.reduction::<C, AVX>();
         Ok(())
     }
 
@@ -330,7 +333,7 @@ impl Lambda {
 
     /// Permutes j and j+1, updating L and D (de Jonge & Tiberius 1996, eqs. 3.19–3.21).
     #[inline(always)]
-    fn perm<const C: usize>(&mut self, j: usize, del: f64) {
+    fn perm<const C: usize, const AVX: bool>(&mut self, j: usize, del: f64) {
         let ld = self.ld;
         let lp = self.l.as_mut_ptr();
         // SAFETY (all raw accesses below): row and column indices are < n ≤ ld and L holds ld² values
@@ -344,12 +347,19 @@ impl Lambda {
             *self.d.get_unchecked_mut(j) = eta * dj1;
             *self.d.get_unchecked_mut(j + 1) = del;
         }
-        for k in 0..j {
-            unsafe {
-                let a0 = *lp.add(at(j, k));
-                let a1 = *lp.add(at(j + 1, k));
-                *lp.add(at(j, k)) = -l10 * a0 + a1;
-                *lp.add(at(j + 1, k)) = eta * a0 + lam * a1;
+        #[cfg(target_arch = "x86_64")]
+        if AVX {
+            // SAFETY: AVX = true only in `run_avx2` (the CPU has AVX2); indices as below.
+            unsafe { perm_rows_avx2(lp.add(j), ld, j, l10, eta, lam) };
+        }
+        if !AVX || cfg!(not(target_arch = "x86_64")) {
+            for k in 0..j {
+                unsafe {
+                    let a0 = *lp.add(at(j, k));
+                    let a1 = *lp.add(at(j + 1, k));
+                    *lp.add(at(j, k)) = -l10 * a0 + a1;
+                    *lp.add(at(j + 1, k)) = eta * a0 + lam * a1;
+                }
             }
         }
         // Swap rows j+2..n of columns j and j+1 as whole chunks from the one holding row j (rows above j
@@ -374,7 +384,7 @@ impl Lambda {
     ///
     /// `C` = ld/4 as a compile-time constant (the column operations fully unrolled), or 0 (any ld).
     #[inline(always)]
-    fn reduction<const C: usize>(&mut self) {
+    fn reduction<const C: usize, const AVX: bool>(&mut self) {
         let (n, ld) = (self.n, self.ld);
         assert!(C == 0 || 4 * C == ld, "reduction: chunk count");
         assert!(
@@ -409,7 +419,7 @@ impl Lambda {
             };
             let del = d0 + l10 * l10 * d1;
             if del + 1e-6 < d1 {
-                self.perm::<C>(ku, del);
+                self.perm::<C, AVX>(ku, del);
                 if ku + 2 < n {
                     k += 1;
                 }
@@ -435,9 +445,11 @@ impl Lambda {
         let ldl = self.ld;
         {
             let (lr, l) = (&mut self.lrow[..n * n], &self.l[..]);
+            assert!(l.len() >= n * ldl, "search: capacity");
             for k in 0..n {
-                for i in 0..k {
-                    lr[k * n + i] = l[k + i * ldl];
+                for (i, v) in lr[k * n..k * n + k].iter_mut().enumerate() {
+                    // SAFETY: k + i·ld < n·ld ≤ the length of L (asserted above).
+                    *v = unsafe { *l.get_unchecked(k + i * ldl) };
                 }
             }
         }
@@ -549,6 +561,62 @@ unsafe fn chunk_axpy(x: *mut f64, y: *const f64, a: f64, chunks: usize) {
     }
 }
 
+/// The row update of a permutation at j (de Jonge & Tiberius 1996, eq. 3.20) for columns k < j:
+/// (L_jk, L_{j+1,k}) ← (−L_{j+1,j} L_jk + L_{j+1,k}, η L_jk + λ L_{j+1,k}), two columns per 256-bit vector:
+/// [a, b] of column k and of k+1 in one register, lanes (−l₁₀·a + 1·b, η·a + λ·b) — the same roundings as
+/// the scalar form (1·b = b exactly).
+///
+/// # Safety
+/// The CPU supports AVX2; `p` points at row j of column 0 of L (stride `ld`), rows j, j+1 of columns 0..j
+/// in bounds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn perm_rows_avx2(p: *mut f64, ld: usize, j: usize, l10: f64, eta: f64, lam: f64) {
+    use core::arch::x86_64::*;
+    let c0 = _mm256_setr_pd(-l10, eta, -l10, eta);
+    let c1 = _mm256_setr_pd(1.0, lam, 1.0, lam);
+    let mut k = 0;
+    // SAFETY (raw accesses): k + 1 < j for the pairs, k < j for the last one (caller's contract).
+    unsafe {
+        while k + 2 <= j {
+            let (pa, pb) = (p.add(k * ld), p.add((k + 1) * ld));
+            let v = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(pa)), _mm_loadu_pd(pb));
+            let a = _mm256_movedup_pd(v);
+            let b = _mm256_permute_pd::<0b1111>(v);
+            let r = _mm256_add_pd(_mm256_mul_pd(c0, a), _mm256_mul_pd(c1, b));
+            _mm_storeu_pd(pa, _mm256_castpd256_pd128(r));
+            _mm_storeu_pd(pb, _mm256_extractf128_pd::<1>(r));
+            k += 2;
+        }
+        if k < j {
+            let pa = p.add(k * ld);
+            let v = _mm_loadu_pd(pa);
+            let a = _mm_movedup_pd(v);
+            let b = _mm_permute_pd::<0b11>(v);
+            let r = _mm_add_pd(_mm_mul_pd(_mm256_castpd256_pd128(c0), a), _mm_mul_pd(_mm256_castpd256_pd128(c1), b));
+            _mm_storeu_pd(pa, r);
+        }
+    }
+}
+
+/// x ← x + y·a and u ← u + y·b over `chunks` chunks of 4 values (as [`chunk_axpy`]).
+///
+/// # Safety
+/// `x`, `u` and `y` valid for `4 · chunks` values each, and not overlapping.
+#[inline(always)]
+unsafe fn chunk_axpy2(x: *mut f64, u: *mut f64, y: *const f64, a: f64, b: f64, chunks: usize) {
+    let (x, u, y) = (x.cast::<[f64; 4]>(), u.cast::<[f64; 4]>(), y.cast::<[f64; 4]>());
+    for c in 0..chunks {
+        // SAFETY: c < chunks (caller's contract).
+        unsafe {
+            let (p, q, v) = (x.add(c).read(), u.add(c).read(), y.add(c).read());
+            x.add(c).write([p[0] + v[0] * a, p[1] + v[1] * a, p[2] + v[2] * a, p[3] + v[3] * a]);
+            u.add(c).write([q[0] + v[0] * b, q[1] + v[1] * b, q[2] + v[2] * b, q[3] + v[3] * b]);
+        }
+    }
+}
+
 /// Swaps `chunks` chunks of 4 values between `x` and `y`.
 ///
 /// # Safety
@@ -603,7 +671,8 @@ pub(crate) fn ltdl<const C: usize>(
                 // SAFETY: i, j < n = the size of q, unit row stride and column stride `cs`.
                 let t = unsafe { *qp.offset(i as isize + j as isize * cs) + *qp.offset(j as isize + i as isize * cs) };
                 sum += t;
-                a[i * ld + j] = 0.5 * t;
+                // SAFETY: i·ld + j < ld² (asserted above).
+                unsafe { *a.get_unchecked_mut(i * ld + j) = 0.5 * t };
             }
         }
     } else {
@@ -659,8 +728,9 @@ pub(crate) fn ltdl<const C: usize>(
         for c in col.chunks_exact_mut(4).take(chunks) {
             c.copy_from_slice(&[0.0; 4]);
         }
-        for i in j..n {
-            col[i] = a[i * ld + j];
+        for (i, v) in col.iter_mut().enumerate().take(n).skip(j) {
+            // SAFETY: i·ld + j < ld² (asserted above).
+            *v = unsafe { *a.get_unchecked(i * ld + j) };
         }
     }
     Ok(())
@@ -696,6 +766,46 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The portable instantiation (no AVX2 intrinsics, compiler-chosen vectors) and the AVX2 one give the
+    /// same bits, on correlated problems of every chunk count (n = 1..40; n > 32 on run-time chunk counts).
+    #[test]
+    fn portable_and_avx2_agree() {
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut uniform = move || {
+            seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (mut a, mut b) = (Lambda::with_capacity(48, 1_000_000), Lambda::with_capacity(48, 1_000_000));
+        let mut solved = 0;
+        for n in 1..=40usize {
+            // Q = G Gᵀ s² + diag: three strongly correlated directions, as a short baseline's DD ambiguities.
+            let g: Vec<[f64; 3]> =
+                (0..n).map(|_| [uniform() * 10.0 - 5.0, uniform() * 10.0 - 5.0, uniform() * 10.0 - 5.0]).collect();
+            let q = Mat::from_fn(n, n, |i, j| {
+                let gg: f64 = (0..3).map(|k| g[i][k] * g[j][k]).sum();
+                gg * 0.01 + if i == j { 1e-2 + 1e-2 * uniform() } else { 0.0 }
+            });
+            let x: Vec<f64> = (0..n).map(|_| uniform() * 40.0 - 20.0).collect();
+            let (sa, sb) = (a.solve_with(&x, q.as_ref(), false), b.solve_with(&x, q.as_ref(), true));
+            assert_eq!(format!("{sa:?}"), format!("{sb:?}"), "n = {n}");
+            let (Ok(sa), Ok(sb)) = (sa, sb) else { continue };
+            solved += 1;
+            assert_eq!(sa.squared_norms.map(f64::to_bits), sb.squared_norms.map(f64::to_bits), "n = {n}");
+            assert_eq!(sa.iterations, sb.iterations, "n = {n}");
+            assert_eq!(a.best(), b.best(), "n = {n}");
+            assert_eq!(a.second(), b.second(), "n = {n}");
+            let (la, lb) = (a.decorrelated_factor(), b.decorrelated_factor());
+            for j in 0..n {
+                assert_eq!(a.conditional_variances()[j].to_bits(), b.conditional_variances()[j].to_bits());
+                for i in 0..n {
+                    assert_eq!(la[(i, j)], lb[(i, j)], "n = {n}");
+                    assert_eq!(a.z_matrix()[(i, j)], b.z_matrix()[(i, j)], "n = {n}");
+                }
+            }
+        }
+        assert!(solved >= 35, "{solved} of 40 solved");
     }
 
     #[test]
