@@ -258,8 +258,77 @@ fn exchange(a: &mut [u64; SMALL], i: usize, j: usize) {
     a[j] = x.max(y);
 }
 
-/// `median(|d|)` of at most [`SMALL`] values by a sorting network (padded with the largest key).
+/// `median(|d|)` of at most [`SMALL`] values: 4 or 8 values without NaN by a sorting network in AVX2 lanes,
+/// otherwise [`median_small_keys`] (the same order statistics).
+#[inline]
 fn median_small(d: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if (d.len() == 4 || d.len() == 8) && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 detected; the function reads `d.len()` values.
+        if let Some(m) = unsafe { median_4_or_8_avx2(d) } {
+            return m;
+        }
+    }
+    median_small_keys(d)
+}
+
+/// Sort the four lanes of `v` (ascending; not NaN) by the network (0,1)(2,3), (0,2)(1,3), (1,2).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sort4(v: std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let p = _mm256_permute_pd::<0b0101>(v);
+    let v = _mm256_blend_pd::<0b1010>(_mm256_min_pd(v, p), _mm256_max_pd(v, p));
+    let p = _mm256_permute2f128_pd::<1>(v, v);
+    let v = _mm256_blend_pd::<0b1100>(_mm256_min_pd(v, p), _mm256_max_pd(v, p));
+    let p = _mm256_permute4x64_pd::<0b11_01_10_00>(v);
+    _mm256_blend_pd::<0b0100>(_mm256_min_pd(v, p), _mm256_max_pd(v, p))
+}
+
+/// `median(|d|)` of exactly 4 or 8 values (`None` if one is NaN or the length is another): 4 by [`sort4`];
+/// 8 by sorting both quads, reversing one and splitting (lane-wise min holds the 4 smallest, max the 4
+/// largest), the middle values then the largest of the one and the smallest of the other.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn median_4_or_8_avx2(d: &[f64]) -> Option<f64> {
+    use std::arch::x86_64::*;
+    let sign = _mm256_set1_pd(-0.0);
+    let (lower, upper) = match d.len() {
+        4 => {
+            // SAFETY: 4 values.
+            let a = _mm256_andnot_pd(sign, _mm256_loadu_pd(d.as_ptr()));
+            if _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_UNORD_Q>(a, a)) != 0 {
+                return None;
+            }
+            let mut s = [0.0; 4];
+            _mm256_storeu_pd(s.as_mut_ptr(), sort4(a));
+            (s[1], s[2])
+        }
+        8 => {
+            // SAFETY: 8 values.
+            let a = _mm256_andnot_pd(sign, _mm256_loadu_pd(d.as_ptr()));
+            let b = _mm256_andnot_pd(sign, _mm256_loadu_pd(d.as_ptr().add(4)));
+            let nan = _mm256_or_pd(_mm256_cmp_pd::<_CMP_UNORD_Q>(a, a), _mm256_cmp_pd::<_CMP_UNORD_Q>(b, b));
+            if _mm256_movemask_pd(nan) != 0 {
+                return None;
+            }
+            let (a, b) = (sort4(a), _mm256_permute4x64_pd::<0b00_01_10_11>(sort4(b)));
+            let (small, large) = (_mm256_min_pd(a, b), _mm256_max_pd(a, b));
+            // horizontal max of `small`, min of `large`
+            let sm = _mm256_max_pd(small, _mm256_permute2f128_pd::<1>(small, small));
+            let sm = _mm256_max_pd(sm, _mm256_permute_pd::<0b0101>(sm));
+            let lg = _mm256_min_pd(large, _mm256_permute2f128_pd::<1>(large, large));
+            let lg = _mm256_min_pd(lg, _mm256_permute_pd::<0b0101>(lg));
+            (_mm256_cvtsd_f64(sm), _mm256_cvtsd_f64(lg))
+        }
+        _ => return None,
+    };
+    Some(0.5 * (lower + upper))
+}
+
+/// `median(|d|)` of at most [`SMALL`] values by a sorting network on the keys (padded with the largest key).
+fn median_small_keys(d: &[f64]) -> f64 {
     // keys: the bits of |d|, whose integer order is `f64::total_cmp`'s
     let n = d.len().min(SMALL);
     let mut a = [u64::MAX; SMALL];
