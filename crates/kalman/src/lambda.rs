@@ -25,9 +25,12 @@
 //! permutation, the LᵀDL row updates and the back-transformation run on whole 4-wide chunks (one vector
 //! multiply and add each). The arithmetic is element for element that of the previous implementation:
 //! results bit-identical to it (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`). Instructions per
-//! solve (callgrind, `examples/profile <workload> 1000` minus the set-up run with 0 iterations): engine
-//! epoch `engine_lambda` (q = 12, capacity 96) 56.1k → 45.8k, `engine_resolve` 70.4k → 60.1k, `lambda8`
-//! 37.3k → 31.5k, `lambda16` 148.9k → 123.8k, `lambda24` 441.3k → 379.5k.
+//! solve (callgrind, `examples/profile <workload> 1000` minus the set-up run with 0 iterations), before →
+//! after: engine epoch `engine_lambda` (q = 12, capacity 96) 56.1k → 30.7k, `engine_resolve` 70.4k → 45.0k,
+//! `lambda8` 37.2k → 22.4k, `lambda16` 148.9k → 90.9k, `lambda24` 441.3k → 292.0k. The reduction and the
+//! LᵀDL are instantiated per chunk count (ld/4 = 1..8 known at compile time: fully unrolled column
+//! operations; a run-time count beyond), and the permutation's row update takes two columns per AVX2 vector
+//! in the AVX2 instantiation (the same roundings; the portable one is checked against it bit for bit).
 
 use std::sync::OnceLock;
 
