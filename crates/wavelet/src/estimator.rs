@@ -212,6 +212,9 @@ pub struct SlidingEstimator {
     factor: f64,
     plan: Dwt,
     last: Option<ShrinkSummary>,
+    /// Whether the CPU has AVX2 ([`SlidingEstimator::push`] then runs a build of itself for it).
+    #[cfg(target_arch = "x86_64")]
+    avx2: bool,
 }
 
 /// The forward transform and medians of [`SlidingEstimator::push`].
@@ -313,6 +316,8 @@ impl SlidingEstimator {
             factor: universal_threshold(1.0, config.window),
             plan,
             last: None,
+            #[cfg(target_arch = "x86_64")]
+            avx2: std::arch::is_x86_feature_detected!("avx2"),
         })
     }
 
@@ -349,6 +354,20 @@ impl SlidingEstimator {
     /// Cost: one forward DWT of the window, the threshold rule, and only the newest sample of the inverse
     /// (a sparse dot product with the [`PointSynthesis`] weights) instead of the whole inverse.
     pub fn push(&mut self, sample: f64) -> Option<f64> {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU supports AVX2 (checked in `new`).
+            return unsafe { self.push_avx2(sample) };
+        }
+        self.push_with(sample, Self::estimate_point)
+    }
+
+    /// [`SlidingEstimator::push`] compiled for AVX2, so that the helpers (band reads, medians, point form)
+    /// inline into one body and the plain loops get four lanes. No fused multiply-add is formed (Rust does
+    /// not contract `a * b + c`), so the bits are those of the baseline build.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn push_avx2(&mut self, sample: f64) -> Option<f64> {
         self.push_with(sample, Self::estimate_point)
     }
 
@@ -360,6 +379,7 @@ impl SlidingEstimator {
         self.push_with(sample, Self::estimate_full)
     }
 
+    #[inline(always)]
     fn push_with(&mut self, sample: f64, estimate: fn(&mut Self) -> Option<f64>) -> Option<f64> {
         if !sample.is_finite() {
             self.reset();
@@ -410,6 +430,7 @@ impl SlidingEstimator {
         &self.recon
     }
 
+    #[inline(always)]
     fn store(&mut self, sample: f64) {
         self.ring[self.head] = sample;
         self.ring[self.head + self.window] = sample;
@@ -428,6 +449,7 @@ impl SlidingEstimator {
     /// The fast path: the forward DWT from the streams, the thresholds (MAD medians kept incrementally), and
     /// the estimate as a sparse form of the coefficients thresholded on the fly; the plan keeps the
     /// unthresholded coefficients until [`SlidingEstimator::last_reconstruction`] needs them all.
+    #[inline(always)]
     fn estimate_point(&mut self) -> Option<f64> {
         let (n, levels, kind) = (self.window, self.plan.levels(), self.rule.kind);
         let (circ, mad) = match &mut self.fast {

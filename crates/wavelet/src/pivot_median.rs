@@ -41,6 +41,7 @@ impl PivotMedian {
     /// `median(|d|)` of the band `d` of `level` (1 = finest) of the window starting at absolute sample `start`
     /// (any count congruent to it modulo `2^level`), NumPy's convention for even counts; 0 for an empty band or
     /// a level beyond those planned.
+    #[inline]
     pub(crate) fn median_abs(&mut self, level: usize, d: &[f64], start: usize) -> f64 {
         let Some(pivots) = level.checked_sub(1).and_then(|li| self.pivots.get_mut(li)) else { return 0.0 };
         let Some(pivot) = pivots.get_mut(start & ((1 << level) - 1)) else { return 0.0 };
@@ -51,6 +52,7 @@ impl PivotMedian {
 }
 
 /// `median(|d|)` (as [`crate::median_abs`]) using `pivot` as a guess, in `scratch` (at least `d.len()` long).
+#[inline]
 fn median_abs_near(d: &[f64], pivot: f64, scratch: &mut [f64]) -> f64 {
     let n = d.len();
     let Some(a) = scratch.get_mut(..n) else { return 0.0 };
@@ -142,6 +144,7 @@ fn count_below_scalar(d: &[f64], pivot: f64, a: &mut [f64]) -> (usize, bool) {
 /// [`count_below_scalar`] four lanes at a time.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn count_below_avx2(d: &[f64], pivot: f64, a: &mut [f64]) -> (usize, bool) {
     use std::arch::x86_64::*;
     let n = d.len().min(a.len());
@@ -200,6 +203,7 @@ fn lists_scalar_into<const B: usize, const A: usize>(l: &mut Lists<B, A>, a: &[f
 /// [`lists`] four lanes at a time (one insertion network per lane, merged at the end).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn lists_avx2<const B: usize, const A: usize>(a: &[f64], pivot: f64) -> Lists<B, A> {
     use std::arch::x86_64::*;
     let quads = a.len() / 4;
@@ -291,6 +295,7 @@ unsafe fn sort4(v: std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d {
 /// largest), the middle values then the largest of the one and the smallest of the other.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn median_4_or_8_avx2(d: &[f64]) -> Option<f64> {
     use std::arch::x86_64::*;
     let sign = _mm256_set1_pd(-0.0);

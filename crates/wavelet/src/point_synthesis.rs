@@ -120,6 +120,7 @@ impl PointSynthesis {
     /// [`PointSynthesis::evaluate_shrunk_with`] for bands held rotated: coefficient i of a band `(c, rot)` is
     /// `c[(rot + i) mod c.len()]` (`rot < c.len()`); the same terms in the same order, so the same bits as the
     /// unrotated bands would give.
+    #[inline]
     pub(crate) fn evaluate_shrunk_rotated<'a>(
         &self,
         approx: (&[f64], usize),
@@ -130,7 +131,8 @@ impl PointSynthesis {
         #[inline(always)]
         fn at(c: &[f64], rot: usize, i: usize) -> f64 {
             let j = rot + i;
-            let j = if j >= c.len() { j - c.len() } else { j };
+            // the wrap as a mask (no branch)
+            let j = j - (c.len() & ((j >= c.len()) as usize).wrapping_neg());
             c.get(j).copied().unwrap_or(0.0)
         }
         let (a, rot) = approx;

@@ -151,6 +151,7 @@ fn add_all(bands: &mut [Band], p: usize, delta: f64) {
 /// fused multiply-add, so the result is the same bits).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn add_all_avx2(bands: &mut [Band], p: usize, delta: f64) {
     add_all(bands, p, delta);
 }
@@ -161,6 +162,7 @@ unsafe fn add_all_avx2(bands: &mut [Band], p: usize, delta: f64) {
 /// [`Band::gather`], so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn gather_avx2(c: &mut [f64], buf: &[f64], r: usize, n: usize, stride: usize) {
     use std::arch::x86_64::*;
     let m = c.len();
