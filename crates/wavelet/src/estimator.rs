@@ -22,7 +22,7 @@
 //!   (private module `rank1_dwt`) keeps each detail band and the level-L approximation of the circular
 //!   undecimated transform of the window's ring; a new sample changes them by `(x_new − x_old) · G_j`, one
 //!   contiguous multiply-add slice per band (202 multiply-adds at rbio3.5, τ = 64, 4 levels), and the window's
-//!   coefficients are read on a stride-2^j grid. The bands are recomputed exactly every 4 τ updates and after a
+//!   coefficients are read on a stride-2^j grid (one phase of the band, so without a wrap). The bands are recomputed exactly every 4 τ updates and after a
 //!   reset. The medians come from one counting pass around the last median of the same level and phase and a
 //!   short scan (`PivotMedian`, private module `pivot_median`; exact order statistics of the values);
 //! * forward, periodisation with an even τ otherwise, or any even τ with [`SlidingEstimator::new_exact`]
@@ -76,23 +76,39 @@
 //! | same, streams                                                  | 4 337  | 5 223  | 6 791  | 9 302  | 12 556 |
 //! | same, incremental                                              | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
 //! | same, now                                                      | 3 677  | 3 687  | 4 103  | 4 750  | 5 571  |
-//! | same, rank-1                                                   | —      | —      | 2 224  | 2 855  | 3 885  |
+//! | same, rank-1 (commit 37d819e)                                  | —      | —      | 2 224  | 2 855  | 3 885  |
+//! | same, rank-1 now                                               | —      | —      | 2 199  | 2 631  | 3 208  |
 //! | paper rule (bior3.5, 1 level, periodization, hard), full       | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
 //! | same, streams                                                  | 1 719  | 2 333  | 3 027  | 3 976  | 5 034  |
 //! | same, incremental                                              | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
 //! | same, now                                                      | 1 170  | 1 451  | 1 770  | 1 811  | 1 920  |
-//! | same, rank-1                                                   | 992    | 1 099  | 1 349  | 1 513  | 1 955  |
+//! | same, rank-1 (commit 37d819e)                                  | 992    | 1 099  | 1 349  | 1 513  | 1 955  |
+//! | same, rank-1 now                                               | 1 090  | 1 044  | 1 129  | 1 335  | 1 507  |
 //! | default but symmetric boundary, full                           | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
 //! | same, streams                                                  | 14 663 | 15 219 | 18 718 | 21 254 | 24 417 |
 //! | same, incremental                                              | 8 022  | 8 392  | 9 655  | 11 385 | 13 599 |
 //! | same, now                                                      | 7 258  | 7 545  | 8 662  | 10 171 | 12 003 |
 //!
-//! The causal/hold form costs the same as the paper form (± 10 instructions). What remains in the default
-//! configuration at τ = 64 on the rank-1 path (of ≈ 3 890): the MAD medians ≈ 1 350 (counting pass and scan
-//! over 32 + 16 values, insertion sorts of 8 + 4), the rank-1 updates ≈ 450, the strided reads of the 60 + 4
-//! coefficients ≈ 250, the newest-sample form ≈ 430, the exact recomputation ≈ 75 amortised, thresholds,
-//! summary and call overhead the rest. (Exact path, of ≈ 5 570: forward ≈ 47 %, medians ≈ 30 %, newest-sample
-//! form ≈ 9 %.)
+//! The causal/hold form costs the same as the paper form (± 20 instructions).
+//!
+//! Wall time, not instructions, was the rank-1 path's problem at commit 37d819e (≈ 0.12 ns per instruction
+//! against ≈ 0.08 elsewhere): ≈ 90 mispredicted branches per update at the default configuration, τ = 64
+//! (callgrind `--branch-sim=yes`), 53 of them in the medians' scan (a branch per value and side of the pivot),
+//! the others in the insertion sorts of the short bands, the soft thresholds and the wrapped strided reads.
+//! Now ≈ 31: the medians count and collect their candidates through fixed min/max networks (private module
+//! `pivot_median`; 4 and 8 values by AVX2 sorting networks), [`crate::shrink_value`] and the zero count mask
+//! instead of branching, the bands are read one phase at a time (no wrap; stride 2 from contiguous AVX2
+//! loads), and [`SlidingEstimator::push`] runs a build of itself compiled for AVX2 when detected, so these
+//! helpers inline into one body (no fused multiply-add is formed, so the bits stay those of the baseline
+//! build). The estimates are the same bits as at commit 37d819e (same terms, same order). Time per update
+//! (`examples/push_count.rs`, 3 000 000 updates, user time, best of 4, both builds side by side on the same
+//! loaded machine, ≈ 20 ns of sample generation included), 37d819e → now: default τ = 16 173 → 123 ns,
+//! τ = 32 403 → 157 ns, τ = 64 447 → 217 ns; paper rule τ = 16 157 → 60 ns, τ = 32 183 → 133 ns, τ = 64 170 →
+//! 157 ns. Criterion (`cargo bench -p rtkwave-wavelet --bench wavelet -- default-Paper`, same session, noisy
+//! VM): `default-Paper/rbio3.5/periodization/64` 545 → 281 ns in one side-by-side run, 204 ns in the quietest.
+//! What remains at τ = 64 (of ≈ 3 210): the rank-1 updates ≈ 400, the band reads ≈ 400, the medians ≈ 700,
+//! the newest-sample form ≈ 450, the exact recomputation ≈ 75 amortised, thresholds, summary and call overhead
+//! the rest. (Exact path, of ≈ 5 570: forward ≈ 47 %, medians ≈ 30 %, newest-sample form ≈ 9 %.)
 
 use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;

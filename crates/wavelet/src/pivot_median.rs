@@ -2,19 +2,22 @@
 //! (the last one found for that band), without a data-dependent branch.
 //!
 //! With c values of `|d|` below the pivot π, the middle ranks `r_lo = ⌊(n−1)/2⌋`, `r_hi = ⌊n/2⌋` (0-based, of the
-//! ascending order) are among the [`NEAR`] largest values below π or the [`NEAR`] smallest at or above it when
-//! the pivot is the previous window's median (the usual case: ranks move by one or two per window). One pass
-//! finds c and both short lists: every value goes through a fixed min/max insertion network into each list (a
-//! value on the other side of π enters as ∓∞), four lanes at a time with AVX2 (one network per lane, merged at
-//! the end), so the cost does not depend on the data and nothing is mispredicted; the ranks are then read from
-//! the lists by index. (The earlier form scanned with a branch per value and side: ≈ 53 mispredicted branches
-//! per update at the default configuration, τ = 64, by callgrind's branch simulation, ≈ 5 after; the update's
-//! wall time 452 → ≈ 255 ns, instructions about the same.) When the pivot is far (the first window, a jump in
-//! the noise level: a middle rank more than [`NEAR`] values away) or some value is NaN, a selection over the
-//! whole band is made instead (`select_nth_unstable_by`, as [`crate::median_abs`]). Either way the result is
-//! the exact order statistics of the values, so [`crate::median_abs`]'s bit for bit (tested, also with
-//! infinities and NaN, and the 4-lane pass against the scalar one): the pivot only decides the work. Bands of at
-//! most [`SMALL`] values are sorted outright by a sorting network of 5 or 19 exchanges on the keys' bits.
+//! ascending order) are the `below = c − r` largest values below π or the `above = r − c + 1` smallest at or
+//! above it; when the pivot is the previous window's median these are one or two values (ranks move by one or
+//! two per window). A first pass writes `|d|` and counts c (and NaN), four lanes at a time with AVX2; a second
+//! collects just the lists the ranks need — the largest `below` values below π and the smallest `above` at or
+//! above it — by fixed min/max insertion networks (a value on the other side of π enters as ∓∞), one network
+//! per lane, merged at the end; the ranks are then read from the lists by index. The cost does not depend on
+//! the data and nothing inside is mispredicted (one branch picks the list lengths). The earlier form scanned
+//! with a branch per value and side of the pivot: ≈ 53 mispredicted branches per update at the default
+//! configuration, τ = 64 (callgrind's branch simulation), against ≈ 5 now. When the pivot is far (the first
+//! window, a jump in the noise level: a middle rank more than [`NEAR`] values away) or some value is NaN, a
+//! selection over the whole band is made instead (`select_nth_unstable_by`, as [`crate::median_abs`]). Bands
+//! of 4 or 8 values (the default configuration's levels 4 and 3) are sorted by AVX2 sorting networks (8: two
+//! sorted quads split by a lane-wise min/max), other bands of at most [`SMALL`] values by a network of 5 or 19
+//! exchanges on the keys' bits. Either way the result is the exact order statistics of the values, so
+//! [`crate::median_abs`]'s bit for bit (tested, also with infinities and NaN, and the 4-lane passes against the
+//! scalar ones): the pivot only decides the work.
 
 /// Largest number of values between the pivot and a middle rank handled by the scan.
 const NEAR: usize = 4;

@@ -23,6 +23,11 @@
 //! the L detail bands and the level-L approximation (and of the latter, when the newest-sample form reads few
 //! of a long band, only those are read out).
 //!
+//! The window's coefficients of band j sit at `(p + c_j + 2^j k) mod N`, k = 0 … N/2^j − 1: all the
+//! positions of one phase `(p + c_j) mod 2^j` of the band. They are read in ring order, one pass without a
+//! wrap (stride 2 from contiguous AVX2 loads, the odd lanes dropped), and the window order is a rotation of
+//! that, which the estimator's newest-sample form applies; the medians and counts do not depend on the order.
+//!
 //! ## Rounding, drift and the exact recomputation
 //!
 //! The updated values differ from the direct computation by rounding only, and that difference would
@@ -170,7 +175,7 @@ unsafe fn gather_avx2(c: &mut [f64], buf: &[f64], r: usize, n: usize, stride: us
         return;
     }
     let (l, h, o) = (buf.as_ptr().add(r), buf.as_ptr().add(n + r), c.as_mut_ptr());
-    if stride != 2 || m % 4 != 0 || n + r + 2 * m > buf.len() {
+    if stride != 2 || !m.is_multiple_of(4) || n + r + 2 * m > buf.len() {
         for i in 0..m {
             // SAFETY: n + r + stride·i < buf.len() (checked above), i < m.
             *o.add(i) = *l.add(stride * i) + *h.add(stride * i);

@@ -187,6 +187,7 @@ pub fn highpass_gains(dec_lo: &[f64], dec_hi: &[f64], levels: usize) -> Vec<f64>
 /// Computed without a branch (the kept value masked by the comparison), so a run of coefficients near λ costs
 /// no mispredictions; the bits are those of the `if` form (tested, also for ±0, ±∞ and NaN).
 #[inline]
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN on purpose: `!(|v| < λ)` keeps a NaN, as the `if` form
 pub fn shrink_value(v: f64, lambda: f64, kind: ThresholdKind) -> f64 {
     let (keep, value) = match kind {
         ThresholdKind::Hard => (!(v.abs() < lambda), v),
@@ -201,6 +202,7 @@ pub fn shrink_value(v: f64, lambda: f64, kind: ThresholdKind) -> f64 {
 
 /// Number of values of `d` that [`threshold`] leaves at zero (those it zeroes and those already zero),
 /// without modifying `d`.
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN on purpose (see `shrink_value`)
 pub(crate) fn zeroed_count(d: &[f64], lambda: f64, kind: ThresholdKind) -> usize {
     match kind {
         ThresholdKind::Hard => d.iter().map(|v| ((v.abs() < lambda) | (*v == 0.0)) as usize).sum(),
