@@ -105,7 +105,9 @@
 //! loaded machine, ≈ 20 ns of sample generation included), 37d819e → now: default τ = 16 173 → 123 ns,
 //! τ = 32 403 → 157 ns, τ = 64 447 → 217 ns; paper rule τ = 16 157 → 60 ns, τ = 32 183 → 133 ns, τ = 64 170 →
 //! 157 ns. Criterion (`cargo bench -p rtkwave-wavelet --bench wavelet -- default-Paper`, same session, noisy
-//! VM): `default-Paper/rbio3.5/periodization/64` 545 → 281 ns in one side-by-side run, 204 ns in the quietest.
+//! VM): `default-Paper/rbio3.5/periodization/64` 37d819e → now, three side-by-side runs: 545 → 281, 490 → 252,
+//! 446 → 290 ns; 201–205 ns in the quietest runs (τ = 16: 174–186 → 143–153 ns, τ = 32: 250–374 → 155–216 ns;
+//! paper rule τ = 64: 147–202 → 87 ns).
 //! What remains at τ = 64 (of ≈ 3 210): the rank-1 updates ≈ 400, the band reads ≈ 400, the medians ≈ 700,
 //! the newest-sample form ≈ 450, the exact recomputation ≈ 75 amortised, thresholds, summary and call overhead
 //! the rest. (Exact path, of ≈ 5 570: forward ≈ 47 %, medians ≈ 30 %, newest-sample form ≈ 9 %.)
