@@ -22,7 +22,7 @@ fn main() -> ExitCode {
             })
         }
         Command::Simulate(args) => rtkwave::simulate_cmd::run(args).map(|report| print!("{report}")),
-        Command::Solve(args) => rtkwave::solve_cmd::run(args).map(|summary| {
+        Command::Solve(args) => rtkwave::solve_cmd::run_for_exit(args).map(|summary| {
             for w in &summary.warnings {
                 eprintln!("rtkwave: warning: {w}");
             }

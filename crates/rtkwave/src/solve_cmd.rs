@@ -438,6 +438,21 @@ fn display(p: &Path) -> String {
 
 /// Runs `rtkwave solve` (module docs).
 pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
+    run_with_inputs(args).map(|(summary, _inputs)| summary)
+}
+
+/// [`run`] for a process that exits right after it (the `rtkwave solve` binary): the parsed input — two
+/// observation files as tens of thousands of small allocations — is left to the operating system instead of
+/// being freed one allocation at a time (≈ 3 % of the CPU of a 1 h L1+L2 run). Outputs are written and
+/// closed before it returns, as with [`run`].
+pub fn run_for_exit(args: &SolveArgs) -> Result<SolveSummary, Error> {
+    run_with_inputs(args).map(|(summary, inputs)| {
+        std::mem::forget(inputs);
+        summary
+    })
+}
+
+fn run_with_inputs(args: &SolveArgs) -> Result<(SolveSummary, SolveInputs), Error> {
     let cfg = args.config()?;
     let inputs = load_inputs(args)?;
     let files = [display(&args.run.rover), display(&args.run.base), display(&args.run.nav)];
@@ -470,5 +485,5 @@ pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
     if let (Some(d), Some(p)) = (diag, &args.diag) {
         write_atomic(p, d.finish().as_bytes())?;
     }
-    Ok(result.summary)
+    Ok((result.summary, inputs))
 }
