@@ -36,7 +36,8 @@ pub struct SeriesKey {
 #[derive(Debug, Clone)]
 struct Series {
     key: SeriesKey,
-    estimator: SlidingEstimator,
+    /// Boxed: the series are searched by key every push, so the list stays a few cache lines long.
+    estimator: Box<SlidingEstimator>,
     /// Recent residuals against the current reference, oldest first: (epoch counter, m); at most 2τ (a ring:
     /// dropping the oldest is O(1), not a 2τ-entry shift).
     history: VecDeque<(u64, f64)>,
@@ -100,7 +101,7 @@ impl MultipathCorrector {
         let spare = (0..PREALLOCATED_SERIES)
             .map(|_| Series {
                 key: SeriesKey { sat: SatId::gps(0), freq: FreqId::GPS_L1, kind: DdKind::Phase },
-                estimator: estimator.clone(),
+                estimator: Box::new(estimator.clone()),
                 history: VecDeque::with_capacity(2 * config.window + 1),
                 last_epoch: 0,
                 last_estimate_m: 0.0,
@@ -185,7 +186,7 @@ impl MultipathCorrector {
                     let Ok(estimator) = SlidingEstimator::new(self.config.clone()) else { return 0.0 };
                     self.series.push(Series {
                         key,
-                        estimator,
+                        estimator: Box::new(estimator),
                         history: VecDeque::with_capacity(2 * self.window + 1),
                         last_epoch: epoch,
                         last_estimate_m: 0.0,
