@@ -18,12 +18,11 @@ const TIE_BAND: f64 = 1e-3;
 
 /// Appends `x` with `decimals` digits after the point, right-aligned in `width` characters (padded with spaces,
 /// or with zeros after the sign when `zero_pad`): the output of `format!("{x:width$.decimals$}")`
-/// (`{x:0width$.decimals$}` when `zero_pad`). `decimals` ≤ 15.
+/// (`{x:0width$.decimals$}` when `zero_pad`); more than 15 decimals go to `core::fmt`.
 pub fn push_fixed(out: &mut String, x: f64, width: usize, decimals: usize, zero_pad: bool) {
-    debug_assert!(decimals <= 15);
-    let scale = POW10[decimals];
+    let Some(&scale) = POW10.get(decimals) else { return fallback(out, x, width, decimals, zero_pad) };
     let scaled = x.abs() * scale;
-    if !(scaled < MAX_SCALED) {
+    if !scaled.is_finite() || scaled >= MAX_SCALED {
         return fallback(out, x, width, decimals, zero_pad);
     }
     let int = scaled.trunc();
@@ -168,7 +167,7 @@ mod tests {
             f64::NEG_INFINITY,
             f64::NAN,
         ] {
-            for decimals in [0, 1, 2, 3, 4, 9] {
+            for decimals in [0, 1, 2, 3, 4, 9, 17] {
                 for width in [0, 3, 6, 8, 14] {
                     check(x, width, decimals, false);
                     check(x, width, decimals, true);
