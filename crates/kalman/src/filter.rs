@@ -702,18 +702,17 @@ pub(crate) fn update_impl(
     let norm2 = match form {
         CovarianceUpdate::Cholesky if sequential => {
             let Workspace { sp, pn, u, dx, seq, .. } = ws;
-            let norm2 = numeric_sequential(seq, sp, &state.p, pn, u, dx, n, v, (r_data, ldr))?;
-            // Post-fit residuals ê = v − H Δx.
-            let res = &mut out.residuals[..m];
-            res.copy_from_slice(v);
-            sp.sub_mul_vec(&dx[..n], res);
-            norm2
+            numeric_sequential(seq, sp, &state.p, pn, u, dx, n, v, (r_data, ldr))?
         }
         _ => {
             ws.sp.finish();
             numeric(ws, out, &state.p, n, v, r_ext, form)?
         }
     };
+    // Post-fit residuals ê = v − H Δx.
+    let res = &mut out.residuals[..m];
+    res.copy_from_slice(v);
+    ws.sp.sub_mul_vec(&ws.dx[..n], res);
     out.innovation_norm2 = norm2;
     out.lom = norm2 / m as f64;
     out.lom_dof = m;
@@ -782,8 +781,15 @@ fn numeric_sequential(
     };
     #[cfg(not(target_arch = "x86_64"))]
     let norm2 = update_sequential(seq, sp, p, pn, u, dx, n, v, r)?;
+    check_posterior(pn, &dx[..n], n)?;
+    Ok(norm2)
+}
+
+/// The checks of P⁺ (finite, positive diagonal) and Δx (finite) before the update is committed, common to the
+/// batch and the block-sequential forms.
+fn check_posterior(pn: &Buf, dx: &[f64], n: usize) -> Result<()> {
     pn.check_finite("updated covariance", n, n)?;
-    check_finite("state correction", &dx[..n])?;
+    check_finite("state correction", dx)?;
     for i in 0..n {
         if !(pn.get(i, i) > 0.0) {
             return Err(KalmanError::NotPositiveDefinite {
@@ -793,7 +799,7 @@ fn numeric_sequential(
             });
         }
     }
-    Ok(norm2)
+    Ok(())
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -859,7 +865,7 @@ fn numeric_inline(
 ) -> Result<f64> {
     let m = v.len();
     let Workspace { sp, rsym, lr, u, dx, pn, k, a, b, kr, .. } = ws;
-    let UpdateOutput { s: s_out, l, z, residuals, .. } = out;
+    let UpdateOutput { s: s_out, l, z, .. } = out;
     let ldm = l.rows_max();
     // R: the model's buffer, or the copy in `rsym`.
     let (rd, ldr) = match r_ext {
@@ -1063,22 +1069,7 @@ fn numeric_inline(
         }
     }
     mirror_lower(pn.as_mut_slice(), ldpn, n);
-    pn.check_finite("updated covariance", n, n)?;
-    check_finite("state correction", dx)?;
-    for i in 0..n {
-        if !(pn.get(i, i) > 0.0) {
-            return Err(KalmanError::NotPositiveDefinite {
-                matrix: "updated covariance P⁺ (diagonal)",
-                pivot: i,
-                dim: n,
-            });
-        }
-    }
-
-    // Post-fit residuals ê = v − H Δx.
-    let res = &mut residuals[..m];
-    res.copy_from_slice(v);
-    sp.sub_mul_vec(dx, res);
-    // w-tests: on demand (`UpdateOutput::w_tests`, from L and z).
+    check_posterior(pn, dx, n)?;
+    // Post-fit residuals: in `update_impl`, for both forms; w-tests on demand (`UpdateOutput::w_tests`).
     Ok(norm2)
 }

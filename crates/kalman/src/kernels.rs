@@ -48,28 +48,10 @@ pub(crate) fn axpy_sub(x: &mut [f64], a: f64, y: &[f64]) {
     }
 }
 
-/// x ← x + a·y (elementwise; as [`axpy_sub`]).
+/// x ← x + a·y: [`axpy_sub`] with −a (x − (−a)·y is x + a·y bit for bit: negation is exact).
 #[inline(always)]
 pub(crate) fn axpy_add(x: &mut [f64], a: f64, y: &[f64]) {
-    let n = x.len().min(y.len());
-    let (xp, yp) = (x.as_mut_ptr(), y.as_ptr());
-    let mut i = 0;
-    // SAFETY: as in `axpy_sub`.
-    unsafe {
-        while i + 4 <= n {
-            let (x0, x1, x2, x3) = (*xp.add(i), *xp.add(i + 1), *xp.add(i + 2), *xp.add(i + 3));
-            let (y0, y1, y2, y3) = (*yp.add(i), *yp.add(i + 1), *yp.add(i + 2), *yp.add(i + 3));
-            *xp.add(i) = x0 + a * y0;
-            *xp.add(i + 1) = x1 + a * y1;
-            *xp.add(i + 2) = x2 + a * y2;
-            *xp.add(i + 3) = x3 + a * y3;
-            i += 4;
-        }
-        while i < n {
-            *xp.add(i) += a * *yp.add(i);
-            i += 1;
-        }
-    }
+    axpy_sub(x, -a, y);
 }
 
 /// x ← a·y (elementwise; as [`axpy_sub`]).
@@ -529,10 +511,6 @@ pub(crate) fn sub_syrk_lower(
     }
 }
 
-/// Cholesky factorisation A = L Lᵀ of one small matrix (see [`cholesky_small_pair`]), column j of n: column j
-/// loses Σ_{k<j} L_jk L[j.., k] (axpys over contiguous columns, zero multipliers skipped) and is scaled by
-/// 1/√d, computed as √d · (1/d). With `src = Some((c, ldc))` A is read from the lower triangle of C. Returns
-/// `Err(j)` if the pivot is not > 0 or not finite.
 /// One factorisation for [`cholesky_small_pair`]: (matrix, stride, source as in [`cholesky_lower`]).
 pub(crate) type SmallJob<'a> = (&'a mut [f64], usize, Option<(&'a [f64], usize)>);
 
@@ -558,6 +536,10 @@ pub(crate) fn cholesky_small_pair(
     (ra, rb)
 }
 
+/// Cholesky factorisation A = L Lᵀ of one small matrix (see [`cholesky_small_pair`]), column j of n: column j
+/// loses Σ_{k<j} L_jk L[j.., k] (axpys over contiguous columns, zero multipliers skipped) and is scaled by
+/// 1/√d, computed as √d · (1/d). With `src = Some((c, ldc))` A is read from the lower triangle of C. Returns
+/// `Err(j)` if the pivot is not > 0 or not finite.
 #[inline(always)]
 fn cholesky_small_column(
     a: &mut [f64],
