@@ -103,6 +103,10 @@ impl GpsTime {
         let frac = (rem_ns % NS_PER_S) as f64 * 1e-9;
         (y as i32, m as u8, d as u8, (secs / 3600) as u8, ((secs % 3600) / 60) as u8, (secs % 60) as f64 + frac)
     }
+    /// This time rounded to the millisecond, as solution files print it (`Display`: `SS.SSS`).
+    pub fn rounded_to_ms(self) -> GpsTime {
+        GpsTime { ns: (self.ns as f64 / 1e6).round() as i64 * 1_000_000 }
+    }
     /// This time shifted by `dt_s` seconds.
     pub fn add_s(self, dt_s: f64) -> Self {
         GpsTime { ns: self.ns + (dt_s * 1e9).round() as i64 }
@@ -127,8 +131,7 @@ impl GpsTime {
 impl fmt::Display for GpsTime {
     /// `YYYY/MM/DD HH:MM:SS.SSS` (GPST), as RTKLIB writes solution times.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let ms = (self.ns as f64 / 1e6).round() as i64 * 1_000_000;
-        let (y, mo, d, h, mi, s) = GpsTime::from_nanos(ms).to_calendar();
+        let (y, mo, d, h, mi, s) = self.rounded_to_ms().to_calendar();
         write!(f, "{y:04}/{mo:02}/{d:02} {h:02}:{mi:02}:{s:06.3}")
     }
 }

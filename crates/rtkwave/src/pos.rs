@@ -118,8 +118,7 @@ pub fn write_record(out: &mut String, r: &PosRecord) {
 
 /// `time` as `GpsTime`'s Display writes it (`YYYY/MM/DD HH:MM:SS.SSS`, rounded to the millisecond).
 fn push_time(out: &mut String, time: GpsTime) {
-    let ms = (time.nanos() as f64 / 1e6).round() as i64 * 1_000_000;
-    let (y, mo, d, h, mi, s) = GpsTime::from_nanos(ms).to_calendar();
+    let (y, mo, d, h, mi, s) = time.rounded_to_ms().to_calendar();
     if !(0..=9999).contains(&y) {
         let _ = write!(out, "{time}");
         return;
