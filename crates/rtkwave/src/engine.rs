@@ -32,7 +32,9 @@
 //! and are counted by reason in [`EpochOutcome`]; the run goes on.
 
 use crate::config::{Config, Freq, Mode, MultipathMethod};
-use crate::fix_validation::{fixed_redundancy, max_normalized_fixed_residual, FixConfirmation};
+use crate::fix_validation::{
+    fixed_redundancy, fixed_residual, max_normalized_fixed_residual_sparse, FixConfirmation, RowColumns,
+};
 use crate::multipath::{MultipathCorrector, SeriesKey};
 use rtkwave_core::{coords::ecef_to_enu_rotation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId};
 use rtkwave_differencing::{
@@ -212,6 +214,8 @@ pub struct Engine {
     locks: Vec<Lock>,
     amb: Vec<DdAmbiguity>,
     used_rows: Vec<usize>,
+    /// The nonzero columns of each row of the last float update's design matrix (index as `used_rows`).
+    row_columns: Vec<RowColumns>,
     last_time: Option<GpsTime>,
     multipath: Option<MultipathCorrector>,
     corrections_m: Vec<f64>,
@@ -300,6 +304,7 @@ impl Engine {
             locks: Vec::with_capacity(MAX_AMBIGUITIES),
             amb: Vec::with_capacity(MAX_AMBIGUITIES),
             used_rows: Vec::with_capacity(MAX_MEASUREMENTS),
+            row_columns: Vec::with_capacity(MAX_MEASUREMENTS),
             last_time: None,
             multipath,
             corrections_m: Vec::with_capacity(MAX_MEASUREMENTS),
@@ -522,16 +527,18 @@ impl Engine {
                 let x_fix = self.filter.last_fix().fixed_state();
                 let h = self.model.h();
                 let innovation = self.model.innovation();
-                let n = x_fix.len().min(x_pred.len()).min(h.ncols());
-                for (row, &i) in self.used_rows.iter().enumerate() {
+                // Every row's columns are < h.ncols() (the state dimension the model was filled for).
+                let n = h.ncols();
+                if x_pred.len() < n || x_fix.len() < n {
+                    mp.end_epoch();
+                    return;
+                }
+                for (row, (&i, cols)) in self.used_rows.iter().zip(&self.row_columns).enumerate() {
                     let o = &self.dd.obs[i];
-                    let mut v = innovation[row] + self.corrections_m[i];
-                    for j in 0..n {
-                        v -= h[(row, j)] * (x_fix[j] - x_pred[j]);
-                    }
                     if cmc_code && o.kind == DdKind::Code {
                         continue;
                     }
+                    let v = fixed_residual(innovation[row] + self.corrections_m[i], h, row, cols, x_pred, x_fix);
                     let key = SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind };
                     mp.push(key, o.pair.reference, v, o.slip);
                 }
@@ -630,6 +637,7 @@ impl Engine {
         let n = state.dim();
         self.model.begin(n)?;
         self.used_rows.clear();
+        self.row_columns.clear();
         let x = state.x();
         for (i, o) in self.dd.obs.iter().enumerate() {
             let observed = o.observed_m - self.corrections_m[i];
@@ -663,6 +671,10 @@ impl Engine {
                 self.model.set_h(row, ri, -o.wavelength_m)?;
             }
             self.used_rows.push(i);
+            self.row_columns.push(match cols {
+                Some((si, ri)) => RowColumns::with_ambiguities(si, ri),
+                None => RowColumns::POSITION,
+            });
         }
         // R = D Q_SD Dᵀ of the rows used (symmetric: the lower triangle, mirrored), plus the code weighting's
         // inflation on the diagonal.
@@ -779,12 +791,13 @@ impl Engine {
                     return EpochOutcome::Float;
                 };
                 let (dd, rows) = (&self.dd, &self.used_rows);
-                let worst = max_normalized_fixed_residual(
+                let worst = max_normalized_fixed_residual_sparse(
                     self.model.innovation(),
                     self.model.h(),
                     self.model.r(),
                     prior.x(),
                     fix.fixed_state(),
+                    &self.row_columns,
                     |i| rows.get(i).is_some_and(|&k| dd.obs[k].kind == DdKind::Phase),
                 );
                 if let Some((z, row)) = worst {

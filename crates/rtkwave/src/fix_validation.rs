@@ -75,6 +75,82 @@ pub fn max_normalized_fixed_residual(
     worst
 }
 
+/// The nonzero columns of one design-matrix row in ascending order: a DD row has the 3 position columns and,
+/// for carrier phase, its two single-difference ambiguity columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RowColumns {
+    cols: [usize; 5],
+    len: usize,
+}
+
+impl RowColumns {
+    /// A code row: the position columns 0, 1, 2.
+    pub const POSITION: RowColumns = RowColumns { cols: [0, 1, 2, 0, 0], len: 3 };
+
+    /// A carrier-phase row: the position columns and the ambiguity columns `a` and `b` (any order, both ≥ 3).
+    pub fn with_ambiguities(a: usize, b: usize) -> RowColumns {
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        RowColumns { cols: [0, 1, 2, lo, hi], len: 5 }
+    }
+
+    /// The columns, ascending.
+    pub fn as_slice(&self) -> &[usize] {
+        &self.cols[..self.len]
+    }
+}
+
+/// The fixed-solution residual of row `i`, v = δy − Σ_j h_ij (x̌_j − x₀_j), summed over the row's nonzero
+/// `cols` in ascending order: bit for bit the dense sum over every column, whose other terms are 0 · Δx = 0.
+pub fn fixed_residual(
+    dy: f64,
+    h: MatRef<'_, f64>,
+    i: usize,
+    cols: &RowColumns,
+    x_prior: &[f64],
+    x_fixed: &[f64],
+) -> f64 {
+    let mut v = dy;
+    for &j in cols.as_slice() {
+        v -= h[(i, j)] * (x_fixed[j] - x_prior[j]);
+    }
+    v
+}
+
+/// [`max_normalized_fixed_residual`] over the rows' nonzero columns `row_columns[i]` instead of every column
+/// (5 of ≈ 21 on L1 + L2): the same result bit for bit when H has no other nonzero.
+pub fn max_normalized_fixed_residual_sparse(
+    innovation: &[f64],
+    h: MatRef<'_, f64>,
+    r: MatRef<'_, f64>,
+    x_prior: &[f64],
+    x_fixed: &[f64],
+    row_columns: &[RowColumns],
+    is_phase: impl Fn(usize) -> bool,
+) -> Option<(f64, usize)> {
+    let n = h.ncols().min(x_prior.len()).min(x_fixed.len());
+    let rows = innovation.len().min(h.nrows()).min(r.nrows()).min(row_columns.len());
+    let mut worst: Option<(f64, usize)> = None;
+    for i in 0..rows {
+        if !is_phase(i) {
+            continue;
+        }
+        let cols = &row_columns[i];
+        if cols.as_slice().iter().any(|&j| j >= n) {
+            return Some((f64::INFINITY, i));
+        }
+        let v = fixed_residual(innovation[i], h, i, cols, x_prior, x_fixed);
+        let var = r[(i, i)];
+        if var.is_nan() || var <= 0.0 || !v.is_finite() {
+            return Some((f64::INFINITY, i));
+        }
+        let z = v.abs() / var.sqrt();
+        if worst.is_none_or(|(w, _)| z > w) {
+            worst = Some((z, i));
+        }
+    }
+    worst
+}
+
 /// One fixed DD ambiguity remembered by [`FixConfirmation`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct FixedPair {
@@ -170,6 +246,53 @@ mod tests {
         assert_eq!(i, 1);
         assert!((z - 0.19 / 0.003).abs() < 1e-9, "{z}");
         assert!(max_normalized_fixed_residual(&dy, h.as_ref(), r.as_ref(), &x0, &wrong, |_| false).is_none());
+    }
+
+    #[test]
+    fn sparse_residual_test_equals_the_dense_one_bit_for_bit() {
+        // DD rows as the engine fills them: 8 code rows (position columns only) and 8 phase rows (position and
+        // two ambiguity columns ±λ), 3 + 9 states; prior and fixed states from a splitmix sequence.
+        let mut seed = 11u64;
+        let mut next = move || {
+            seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (m, n, lambda) = (16, 12, 0.190_293_672_798_365);
+        let mut h = Mat::<f64>::zeros(m, n);
+        let mut cols = Vec::new();
+        for i in 0..m {
+            for j in 0..3 {
+                h[(i, j)] = 2.0 * next();
+            }
+            if i < 8 {
+                cols.push(RowColumns::POSITION);
+            } else {
+                let (a, b) = (3 + (i - 8 + 1) % 9, 3 + (i - 8 + 5) % 9);
+                h[(i, a)] = lambda;
+                h[(i, b)] = -lambda;
+                cols.push(RowColumns::with_ambiguities(a, b));
+            }
+        }
+        let r = Mat::from_fn(m, m, |i, j| if i == j { 1e-5 * (1.0 + i as f64) } else { 0.0 });
+        for _ in 0..200 {
+            let dy: Vec<f64> = (0..m).map(|_| next()).collect();
+            let x0: Vec<f64> = (0..n).map(|_| 10.0 * next()).collect();
+            let xf: Vec<f64> = x0.iter().map(|x| x + 0.1 * next()).collect();
+            let phase = |i: usize| i >= 8;
+            let dense = max_normalized_fixed_residual(&dy, h.as_ref(), r.as_ref(), &x0, &xf, phase);
+            let sparse = max_normalized_fixed_residual_sparse(&dy, h.as_ref(), r.as_ref(), &x0, &xf, &cols, phase);
+            assert_eq!(dense.map(|(z, i)| (z.to_bits(), i)), sparse.map(|(z, i)| (z.to_bits(), i)));
+            for (i, c) in cols.iter().enumerate() {
+                let mut v = dy[i];
+                for j in 0..n {
+                    v -= h[(i, j)] * (xf[j] - x0[j]);
+                }
+                assert_eq!(fixed_residual(dy[i], h.as_ref(), i, c, &x0, &xf).to_bits(), v.to_bits(), "row {i}");
+            }
+        }
     }
 
     #[test]

@@ -175,6 +175,9 @@ pub struct SummaryBuilder {
     lom_rejected: usize,
     skipped: SkippedEpochs,
     pairs: Vec<PairStats>,
+    /// For the k-th residual of the previous epoch, the index of its pair in `pairs`: the residuals come in the
+    /// same order epoch after epoch, so the lookup is one comparison instead of a scan of every pair seen.
+    pair_hints: Vec<usize>,
 }
 
 impl SummaryBuilder {
@@ -204,6 +207,7 @@ impl SummaryBuilder {
             lom_rejected: 0,
             skipped: SkippedEpochs::default(),
             pairs: Vec::new(),
+            pair_hints: Vec::new(),
         }
     }
 
@@ -261,10 +265,16 @@ impl SummaryBuilder {
                 self.lom_rejected += 1;
             }
         }
-        for r in &s.residuals {
+        for (k, r) in s.residuals.iter().enumerate() {
             let key = (r.pair, r.kind);
             let v = r.corrected_residual_m;
-            let p = match self.pairs.iter_mut().position(|p| p.key == key) {
+            let hint = self.pair_hints.get(k).copied().filter(|&i| self.pairs.get(i).is_some_and(|p| p.key == key));
+            let found = hint.or_else(|| self.pairs.iter().position(|p| p.key == key));
+            if k == self.pair_hints.len() {
+                self.pair_hints.push(usize::MAX);
+            }
+            self.pair_hints[k] = found.unwrap_or(self.pairs.len());
+            let p = match found {
                 Some(i) => &mut self.pairs[i],
                 None => {
                     let band = r.pair.freq.band as char;
