@@ -14,21 +14,37 @@
 //! The cost of the triangular solves and factorisations drops from n m²/2 + m³/3 to Σ_b (n m_b²/2 + m_b³/3);
 //! the rank-m downdate n² m/2 stays. A dense R is one block: the batch Cholesky form.
 //!
-//! # Blocks that touch few columns
+//! # Blocks that touch few columns: information form, grouped
 //!
 //! A block whose rows touch only t ≤ m_b/2 distinct state columns T (the code DDs: the 3 position columns)
-//! changes P by a rank-t term. With H_b = C E_T (C = H_b[:, T], m_b × t) and C̃ = L_b⁻¹ C = Q [R_t; 0] (a
-//! Householder QR, stable also when C is rank deficient):
-//! Yᵀ Y = P[:, T] C̃ᵀ C̃ P[T, :] = Y'ᵀ Y' with Y' = R_t P[T, :] (t × n), and Δx += Y'ᵀ w with w the first
-//! t entries of Qᵀ z_b. The downdate then costs n² t/2 instead of n² m_b/2.
+//! changes P by a rank-t term. Such blocks are processed first (on the full P⁻), and consecutive ones whose
+//! touched columns stay within 4 (the code DDs of every carrier: T = the position) as *one* rank-t step.
+//! With H_g = C E_T for the group (C = H_g[:, T], stacked over its blocks), each block whitened by its
+//! R_b = L_R L_Rᵀ (C̄ = L_R⁻¹ C, v̄ = L_R⁻¹ ṽ), and the Householder QR [C̄ | v̄] = Q [R_t w; 0 ρ] accumulated
+//! block by block (t × (t + 1) trapezoid and ρ² on the stack):
+//!
+//! S̄ = C̄ P_TT C̄ᵀ + I = Q diag(K, I) Qᵀ with K = I + R_t P_TT R_tᵀ = L_K L_Kᵀ (so S is positive definite iff
+//! K is), hence with X = L_K⁻¹ R_t, Yᵀ = P[:, T] Xᵀ (n × t) and z = L_K⁻¹ w:
+//! P⁺ = P − Yᵀ Y, Δx = Yᵀ z, vᵀ S⁻¹ v = ρ² + zᵀ z (Woodbury in the whitened coordinates). Neither S_b nor
+//! its factor is formed (R_b is factorised anyway, for its check), and the code blocks of L1 and L2 make one
+//! rank-3 downdate instead of two. On the engine epoch (`examples/profile engine_update`, n = 17, m = 24):
+//! 74 500 → 66 000 instructions per fill + update (the two rank blocks and their downdates). Same results
+//! up to rounding (the order of the blocks changes: the batch update is order-independent).
 //!
 //! Blocks of ≤ 8 rows (all of them: larger blocks take the batch form) factorise R_b and S_b on stack arrays
 //! with constant trip counts ([`crate::kernels::cholesky_fixed_pair`], the same numbers as the slice
 //! version): on the engine's epoch (4 blocks of 6) 14 700 → 7 600 instructions per update for the eight
 //! factorisations, the update 67 500 → 60 400 (`examples/profile.rs engine_update` − `engine_fill`).
 //!
+//! The column operations run over n4 = pad4(n) rows with n4 a compile-time constant for n ≤ 32 (one
+//! instantiation per chunk count n4/4 = 1..8, a run-time count beyond): the 4-wide axpys and the downdate's
+//! block loops unroll. Engine epoch, fill + update: 80 400 → 74 500 instructions.
+//!
 //! Every block's R_b is factorised too (R must be positive definite: R is iff every R_b is). P is kept
 //! exactly symmetric (lower triangle computed, mirrored after each block).
+
+// Small stack matrices are indexed by position on purpose.
+#![allow(clippy::needless_range_loop)]
 
 use crate::dense::pad4;
 use crate::dense::Buf;
@@ -39,6 +55,11 @@ use crate::kernels::{
 };
 use crate::sparse::RowSparse;
 
+/// Largest number of touched columns t of a rank group (the code DDs: the 3 position columns).
+const RANK_T_MAX: usize = 4;
+/// Largest block of R (rows) the rank form takes (its small matrices live on the stack).
+const RANK_ROWS_MAX: usize = 8;
+
 /// Scratch of the sequential update, sized once for `m_max` rows and `n_max` states.
 #[derive(Debug)]
 pub(crate) struct SeqScratch {
@@ -46,15 +67,10 @@ pub(crate) struct SeqScratch {
     sb: Buf,
     /// The Cholesky factor of R_b (positive-definiteness check).
     lrb: Buf,
-    /// Rank form: C (m_b × t) then C̃ = L_b⁻¹ C, with z_b in column t; then overwritten by its QR.
-    c: Buf,
-    /// Rank form: P[T, T] (t × t), then M = C P[T, T] (m_b × t) in `mc`.
-    ptt: Buf,
-    mc: Buf,
-    /// Rank form: the touched columns T (first-seen order) and, per state column, (stamp, position in T).
-    tcols: Vec<usize>,
-    tpos: Vec<(u32, u32)>,
-    stamp: u32,
+    /// Per block: whether it goes through the rank form (set in the classification pass).
+    rank: Vec<bool>,
+    /// The blocks of the rank group being collected.
+    group: Vec<(usize, usize)>,
     /// The sequential innovation of a block, then z_b.
     z: Vec<f64>,
     /// Consecutive diagonal blocks of R, `[start, end)`.
@@ -64,17 +80,13 @@ pub(crate) struct SeqScratch {
 }
 
 impl SeqScratch {
-    pub(crate) fn new(m_max: usize, n_max: usize) -> Self {
+    pub(crate) fn new(m_max: usize, _n_max: usize) -> Self {
         let m = m_max.max(1);
         Self {
             sb: Buf::new(m, m),
             lrb: Buf::new(m, m),
-            c: Buf::new(m, m + 1),
-            ptt: Buf::new(m, m),
-            mc: Buf::new(m, m),
-            tcols: vec![0; m],
-            tpos: vec![(0, 0); n_max.max(1)],
-            stamp: 0,
+            rank: vec![false; m + 1],
+            group: Vec::with_capacity(m + 1),
             z: vec![0.0; m],
             blocks: Vec::with_capacity(m + 1),
             r_last: vec![0; m],
@@ -109,11 +121,37 @@ pub(crate) fn update_sequential(
     v: &[f64],
     (rd, ldr): (&[f64], usize),
 ) -> Result<f64> {
+    match pad4(n) / 4 {
+        1 => update_nc::<1>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        2 => update_nc::<2>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        3 => update_nc::<3>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        4 => update_nc::<4>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        5 => update_nc::<5>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        6 => update_nc::<6>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        7 => update_nc::<7>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        8 => update_nc::<8>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+        _ => update_nc::<0>(sc, sp, p, pn, u, dx, n, v, (rd, ldr)),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn update_nc<const NC: usize>(
+    sc: &mut SeqScratch,
+    sp: &RowSparse,
+    p: &Buf,
+    pn: &mut Buf,
+    u: &mut Buf,
+    dx: &mut [f64],
+    n: usize,
+    v: &[f64],
+    (rd, ldr): (&[f64], usize),
+) -> Result<f64> {
     // P ← P⁻ (then updated in place, block by block), over n4 = pad4(n) rows: rows n..n4 of P⁻ are zero
     // (outside n × n), so they are in P and in every column operation below (U, Yᵀ, the downdate), which
     // then run on whole 4-vectors.
     let ldp = pn.rows_max();
-    let n4 = pad4(n);
+    let n4 = if NC == 0 { pad4(n) } else { 4 * NC };
     assert!(n4 <= ldp && n4 <= p.rows_max() && n4 <= u.rows_max() && n4 <= dx.len(), "sequential: padding");
     {
         let (src, lds) = (p.as_slice(), p.rows_max());
@@ -124,35 +162,52 @@ pub(crate) fn update_sequential(
     }
     let dx = &mut dx[..n4];
     dx.fill(0.0);
-    // Whether the upper triangle of P is current (P⁻ is full; each downdate writes the lower triangle and
-    // the diagonal 4 × 4 blocks, so only columns < 4 stay readable in full without a mirror).
-    let mut full = true;
     let mut norm2 = 0.0;
+    // Pass 1, on P⁻ (full): the blocks touching few columns, in groups whose touched columns T (union)
+    // stay within RANK_T_MAX, each group one rank-t step (module docs). The other blocks are marked.
     let nb = sc.blocks.len();
+    sc.group.clear();
+    let mut gcols = [0usize; RANK_T_MAX];
+    let mut gt = 0usize;
+    let mut full = true;
     for bi in 0..nb {
         let (s, e) = sc.blocks[bi];
         let mb = e - s;
-        // The block's touched columns (first-seen order).
-        sc.stamp = sc.stamp.wrapping_add(1);
-        if sc.stamp == 0 {
-            sc.tpos.iter_mut().for_each(|t| *t = (0, 0));
-            sc.stamp = 1;
-        }
-        let mut t = 0usize;
-        'rows: for i in s..e {
-            for &c in sp.row(i).0 {
-                if sc.tpos[c].0 != sc.stamp {
-                    // The rank form pays for its QR and M = C P[T, T] only when t is well below m_b.
-                    if 2 * (t + 1) > mb {
-                        t = mb;
-                        break 'rows;
-                    }
-                    sc.tpos[c] = (sc.stamp, t as u32);
-                    sc.tcols[t] = c;
-                    t += 1;
+        let mut cols = [0usize; RANK_T_MAX];
+        let t = if mb <= RANK_ROWS_MAX { touched_columns(sp, s, e, &mut cols, (mb / 2).min(RANK_T_MAX)) } else { None };
+        sc.rank[bi] = t.is_some();
+        let Some(t) = t else { continue };
+        // The union with the group's columns.
+        let mut ucols = gcols;
+        let mut ut = gt;
+        let mut fits = true;
+        for &c in &cols[..t] {
+            if !ucols[..ut].contains(&c) {
+                if ut == RANK_T_MAX {
+                    fits = false;
+                    break;
                 }
+                ucols[ut] = c;
+                ut += 1;
             }
         }
+        if !fits {
+            norm2 += flush_group::<NC>(sc, sp, pn, u, dx, n, n4, &gcols[..gt], &mut full, v, (rd, ldr))?;
+            ucols[..t].copy_from_slice(&cols[..t]);
+            ut = t;
+        }
+        sc.group.push((s, e));
+        gcols = ucols;
+        gt = ut;
+    }
+    norm2 += flush_group::<NC>(sc, sp, pn, u, dx, n, n4, &gcols[..gt], &mut full, v, (rd, ldr))?;
+    // Pass 2: the other blocks, in order, in the row form.
+    for bi in 0..nb {
+        if sc.rank[bi] {
+            continue;
+        }
+        let (s, e) = sc.blocks[bi];
+        let mb = e - s;
         // Sequential innovation ṽ_b = v_b − H_b Δx.
         {
             let z = &mut sc.z[..mb];
@@ -170,17 +225,65 @@ pub(crate) fn update_sequential(
         if needs_full && !full {
             mirror_lower(pn.as_mut_slice(), ldp, n);
         }
-        if 2 * t <= mb {
-            norm2 += rank_block(sc, sp, pn, u, dx, n4, (s, e), t, (rb, ldr))?;
-        } else {
-            norm2 += row_block(sc, sp, pn, u, dx, n4, (s, e), (rb, ldr))?;
-        }
+        norm2 += row_block(sc, sp, pn, u, dx, n4, (s, e), (rb, ldr))?;
         full = false;
     }
     if !full {
         mirror_lower(pn.as_mut_slice(), ldp, n);
     }
     Ok(norm2)
+}
+
+/// The touched columns of rows `s..e` in first-seen order into `cols`, their number t; `None` when there are
+/// more than `limit`.
+#[inline(always)]
+fn touched_columns(sp: &RowSparse, s: usize, e: usize, cols: &mut [usize; RANK_T_MAX], limit: usize) -> Option<usize> {
+    let mut t = 0usize;
+    for i in s..e {
+        for &c in sp.row(i).0 {
+            if !cols[..t].contains(&c) {
+                if t == limit {
+                    return None;
+                }
+                cols[t] = c;
+                t += 1;
+            }
+        }
+    }
+    Some(t)
+}
+
+/// Processes the collected rank group `sc.group` (touched columns `tcols`) in the rank form, mirroring P
+/// first when it needs columns that are not current; returns its share of vᵀ S⁻¹ v and clears the group.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn flush_group<const NC: usize>(
+    sc: &mut SeqScratch,
+    sp: &RowSparse,
+    pn: &mut Buf,
+    u: &mut Buf,
+    dx: &mut [f64],
+    n: usize,
+    n4: usize,
+    tcols: &[usize],
+    full: &mut bool,
+    v: &[f64],
+    (rd, ldr): (&[f64], usize),
+) -> Result<f64> {
+    if sc.group.is_empty() {
+        return Ok(0.0);
+    }
+    if !*full && tcols.iter().any(|&c| c >= 4) {
+        let ldp = pn.rows_max();
+        mirror_lower(pn.as_mut_slice(), ldp, n);
+        *full = true;
+    }
+    let r = rank_group(sc, sp, pn, u, dx, n4, tcols, v, (rd, ldr));
+    sc.group.clear();
+    if !tcols.is_empty() {
+        *full = false;
+    }
+    r
 }
 
 /// Factorises R_b (check) and S_b (in `sc.sb`, in place); maps failures to the errors of the batch form.
@@ -314,116 +417,209 @@ fn row_block(
     Ok(dot(z, z))
 }
 
-/// One block in the rank-t form (module docs); returns z_bᵀ z_b. `sc.z` holds ṽ_b on entry, `sc.tcols[..t]`
-/// the touched columns and `sc.tpos` their positions.
+/// A group of blocks in the rank-t form (module docs); returns its share of vᵀ S⁻¹ v. The group's blocks are
+/// `sc.group` (each at most [`RANK_ROWS_MAX`] rows), their touched columns `tcols` (t ≤ [`RANK_T_MAX`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn rank_block(
+fn rank_group(
     sc: &mut SeqScratch,
     sp: &RowSparse,
     pn: &mut Buf,
     u: &mut Buf,
     dx: &mut [f64],
     n4: usize,
-    (s, e): (usize, usize),
-    t: usize,
-    (rb, ldr): (&[f64], usize),
+    tcols: &[usize],
+    v: &[f64],
+    (rd, ldr): (&[f64], usize),
 ) -> Result<f64> {
-    let mb = e - s;
-    let ldp = pn.rows_max();
-    let ldu = u.rows_max();
-    let lds = sc.sb.rows_max();
-    let ldc = sc.c.rows_max();
-    {
-        let tcols = &sc.tcols[..t];
-        // C = H_b[:, T] (m_b × t), P[T, T], M = C P[T, T], S_b = M Cᵀ + R_b (lower).
-        let cd = sc.c.as_mut_slice();
-        for k in 0..t {
-            cd[k * ldc..k * ldc + mb].fill(0.0);
+    const T1: usize = RANK_T_MAX + 1;
+    const ROWS: usize = RANK_T_MAX + RANK_ROWS_MAX;
+    let t = tcols.len();
+    let m = sp.rows();
+    // [R_t | w] (row i of the t × (t + 1) upper trapezoid) accumulated over the blocks, and ρ².
+    let mut rt = [[0.0f64; T1]; RANK_T_MAX];
+    let mut rho2 = 0.0;
+    for &(s, e) in &sc.group {
+        let mb = e - s;
+        // L_R (column-major: l[j][i] = (i, j)), R_b's lower triangle.
+        let mut l = [[0.0f64; RANK_ROWS_MAX]; RANK_ROWS_MAX];
+        for j in 0..mb {
+            for i in j..mb {
+                l[j][i] = rd[(s + i) + (s + j) * ldr];
+            }
+        }
+        cholesky_rows(&mut l, mb).map_err(|pivot| KalmanError::NotPositiveDefinite {
+            matrix: "measurement covariance R",
+            pivot: s + pivot,
+            dim: m,
+        })?;
+        // The stack [R_t | w; L_R⁻¹ (C | ṽ_b)], column-major: a[k][i] = (i, k), rows 0..t from rt.
+        let mut a = [[0.0f64; ROWS]; T1];
+        for k in 0..=t {
+            for i in 0..t {
+                a[k][i] = rt[i][k];
+            }
         }
         for i in 0..mb {
             let (cols, vals) = sp.row(s + i);
+            let mut acc = 0.0;
             for (&c, &h) in cols.iter().zip(vals) {
-                cd[i + sc.tpos[c].1 as usize * ldc] = h;
+                acc += h * dx[c];
+                let k = tcols.iter().position(|&tc| tc == c).unwrap_or(0);
+                a[k][t + i] = h;
+            }
+            a[t][t + i] = v[s + i] - acc;
+        }
+        // Whitening: L_R⁻¹ on every column (forward substitution).
+        for col in a.iter_mut().take(t + 1) {
+            let x = &mut col[t..t + mb];
+            for j in 0..mb {
+                let xj = x[j] / l[j][j];
+                x[j] = xj;
+                if xj != 0.0 {
+                    for i in (j + 1)..mb {
+                        x[i] -= l[j][i] * xj;
+                    }
+                }
             }
         }
+        // Householder QR of the t columns over the t + m_b rows; the last column follows (Qᵀ).
+        let rows = t + mb;
+        for k in 0..t {
+            let mut nrm2 = 0.0;
+            for i in k..rows {
+                nrm2 += a[k][i] * a[k][i];
+            }
+            let norm = nrm2.sqrt();
+            if norm == 0.0 {
+                continue;
+            }
+            let x0 = a[k][k];
+            let alpha = if x0 > 0.0 { -norm } else { norm };
+            // v = x − α e₁ (kept in column k), β = 2 / vᵀv = 1 / (α (α − x₀)).
+            a[k][k] = x0 - alpha;
+            let beta = 1.0 / (alpha * (alpha - x0));
+            let (head, tail) = a.split_at_mut(k + 1);
+            let vk = &head[k];
+            for col in tail.iter_mut().take(t - k) {
+                let mut g = 0.0;
+                for i in k..rows {
+                    g += vk[i] * col[i];
+                }
+                let g = -beta * g;
+                for i in k..rows {
+                    col[i] += g * vk[i];
+                }
+            }
+            head[k][k] = alpha;
+        }
+        for i in 0..t {
+            for k in 0..=t {
+                rt[i][k] = if k >= i { a[k][i] } else { 0.0 };
+            }
+        }
+        for i in t..rows {
+            rho2 += a[t][i] * a[t][i];
+        }
+    }
+    if t == 0 {
+        return Ok(rho2);
+    }
+    let s0 = sc.group[0].0;
+    let ldp = pn.rows_max();
+    let ldu = u.rows_max();
+    // K = I + R_t P[T, T] R_tᵀ = L_K L_Kᵀ (S is positive definite iff K is).
+    let mut k_mat = [[0.0f64; RANK_T_MAX]; RANK_T_MAX];
+    {
         let pd = pn.as_slice();
-        let ptt = sc.ptt.as_mut_slice();
+        let mut ptt = [[0.0f64; RANK_T_MAX]; RANK_T_MAX];
         for (l, &cl) in tcols.iter().enumerate() {
             for (k, &ck) in tcols.iter().enumerate() {
-                ptt[k + l * ldc] = pd[ck + cl * ldp];
+                ptt[k][l] = pd[ck + cl * ldp];
             }
         }
-        let mc = sc.mc.as_mut_slice();
-        for l in 0..t {
-            let ml = &mut mc[l * ldc..l * ldc + mb];
-            ml.fill(0.0);
-            for k in 0..t {
-                axpy_add(ml, ptt[k + l * ldc], &cd[k * ldc..k * ldc + mb]);
-            }
-        }
-        let sbd = sc.sb.as_mut_slice();
-        for i in 0..mb {
-            for r in i..mb {
+        // B = R_t P[T, T] (rows i), then K[i][j] (j ≤ i, column-major k_mat[j][i]).
+        let mut b = [[0.0f64; RANK_T_MAX]; RANK_T_MAX];
+        for i in 0..t {
+            for l in 0..t {
                 let mut acc = 0.0;
-                for l in 0..t {
-                    acc += mc[r + l * ldc] * cd[i + l * ldc];
+                for k in i..t {
+                    acc += rt[i][k] * ptt[k][l];
                 }
-                sbd[r + i * lds] = rb[r + i * ldr] + acc;
+                b[i][l] = acc;
+            }
+        }
+        for j in 0..t {
+            for i in j..t {
+                let mut acc = 0.0;
+                for l in j..t {
+                    acc += b[i][l] * rt[j][l];
+                }
+                k_mat[j][i] = acc + if i == j { 1.0 } else { 0.0 };
             }
         }
     }
-    factor_pair(sc, mb, s, sp.rows(), (rb, ldr))?;
-    let ld = sc.sb.as_slice();
-    let cd = sc.c.as_mut_slice();
-    // C̃ = L_b⁻¹ C, and z_b = L_b⁻¹ ṽ_b in column t.
-    cd[t * ldc..t * ldc + mb].copy_from_slice(&sc.z[..mb]);
-    for k in 0..=t {
-        solve_lower(ld, lds, mb, &mut cd[k * ldc..k * ldc + mb]);
-    }
-    let zz = {
-        let z = &cd[t * ldc..t * ldc + mb];
-        dot(z, z)
-    };
-    // Householder QR of [C̃ | z]: C̃ = Q [R_t; 0], column t becomes Qᵀ z.
-    for k in 0..t {
-        let (head, tail) = cd.split_at_mut((k + 1) * ldc);
-        let x = &mut head[k * ldc + k..k * ldc + mb];
-        let norm = dot(x, x).sqrt();
-        if norm == 0.0 {
-            continue;
-        }
-        let alpha = if x[0] > 0.0 { -norm } else { norm };
-        // v = x − α e₁ (kept in x), β = 2 / vᵀv = 1 / (α (α − x₀)).
-        x[0] -= alpha;
-        let beta = 1.0 / (alpha * (alpha - (x[0] + alpha)));
-        let vk = &*x;
-        for j in (k + 1)..=t {
-            let col = &mut tail[(j - k - 1) * ldc + k..(j - k - 1) * ldc + mb];
-            let g = -beta * dot(vk, col);
-            for (cv, &vv) in col.iter_mut().zip(vk) {
-                *cv += g * vv;
+    cholesky_rows(&mut k_mat, t).map_err(|pivot| KalmanError::NotPositiveDefinite {
+        matrix: "innovation covariance S = H P Hᵀ + R",
+        pivot: s0 + pivot,
+        dim: m,
+    })?;
+    // X = L_K⁻¹ R_t (t × t, rows k: x[k][l]) and z = L_K⁻¹ w (column t).
+    let mut x = [[0.0f64; T1]; RANK_T_MAX];
+    for col in 0..=t {
+        for j in 0..t {
+            let mut acc = rt[j][col];
+            for q in 0..j {
+                acc -= k_mat[q][j] * x[q][col];
             }
+            x[j][col] = acc / k_mat[j][j];
         }
-        head[k * ldc + k] = alpha;
     }
-    // Yᵀ[:, k] = Σ_{l ≥ k} R_t[k, l] P[:, T_l] (n × t, in `u`), Δx += Yᵀ w, P ← P − Yᵀ Y.
+    // Yᵀ[:, k] = Σ_l X[k, l] P[:, T_l] (n × t, in `u`), Δx += Yᵀ z, P ← P − Yᵀ Y.
+    let mut zz = 0.0;
     {
-        let tcols = &sc.tcols[..t];
         let pd = pn.as_slice();
         let ud = u.as_mut_slice();
         for k in 0..t {
             let yk = &mut ud[k * ldu..k * ldu + n4];
-            let c = tcols[k];
-            scale_copy(yk, cd[k + k * ldc], &pd[c * ldp..c * ldp + n4]);
-            for (l, &cl) in tcols.iter().enumerate().skip(k + 1) {
-                axpy_add(yk, cd[k + l * ldc], &pd[cl * ldp..cl * ldp + n4]);
+            let c = tcols[0];
+            scale_copy(yk, x[k][0], &pd[c * ldp..c * ldp + n4]);
+            for (l, &cl) in tcols.iter().enumerate().skip(1) {
+                axpy_add(yk, x[k][l], &pd[cl * ldp..cl * ldp + n4]);
             }
-        }
-        for k in 0..t {
-            axpy_add(dx, cd[k + t * ldc], &ud[k * ldu..k * ldu + n4]);
+            let zk = x[k][t];
+            zz += zk * zk;
+            axpy_add(dx, zk, &ud[k * ldu..k * ldu + n4]);
         }
     }
     syrk4_sub_lower(pn.as_mut_slice(), ldp, u.as_slice(), ldu, n4, t);
-    Ok(zz)
+    Ok(rho2 + zz)
+}
+
+/// Cholesky factorisation A = L Lᵀ of the leading n × n block of a stack matrix (`a[j][i]` = entry (i, j),
+/// lower triangle), in place, column by column (the order of [`crate::kernels::cholesky_fixed_pair`]).
+/// Returns `Err(j)` for the first pivot that is not > 0 or not finite.
+#[inline(always)]
+fn cholesky_rows<const N: usize>(a: &mut [[f64; N]; N], n: usize) -> core::result::Result<(), usize> {
+    for j in 0..n {
+        for k in 0..j {
+            let ljk = a[k][j];
+            if ljk != 0.0 {
+                for i in j..n {
+                    a[j][i] -= ljk * a[k][i];
+                }
+            }
+        }
+        let d = a[j][j];
+        if !(d > 0.0) || !d.is_finite() {
+            return Err(j);
+        }
+        let (sq, rd) = (d.sqrt(), 1.0 / d);
+        a[j][j] = sq;
+        let inv = sq * rd;
+        for i in (j + 1)..n {
+            a[j][i] *= inv;
+        }
+    }
+    Ok(())
 }
