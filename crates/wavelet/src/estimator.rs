@@ -114,16 +114,18 @@
 
 use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;
+use crate::lambda_bound::{median_floor, median_per_lambda};
 use crate::mode::Mode;
 use crate::multilevel::Dwt;
+use crate::pivot_median::median_at_least;
 use crate::pivot_median::PivotMedian;
 use crate::point_synthesis::PointSynthesis;
 use crate::rank1_dwt::Rank1Dwt;
 use crate::running_mad::RunningMad;
 use crate::sliding_dwt::SlidingDwt;
 use crate::threshold::{
-    apply_lambdas, highpass_gains, level_lambdas, level_lambdas_by, shrink, universal_threshold, zeroed_count,
-    NoiseSigma, ShrinkSummary, ThresholdRule, ThresholdScope,
+    apply_lambdas, highpass_gains, level_lambdas, level_lambdas_by, median_abs, shrink, universal_threshold,
+    zeroed_count, NoiseSigma, ShrinkSummary, ThresholdRule, ThresholdScope, MAD_NORMAL_CONSTANT,
 };
 use crate::wavelet::Wavelet;
 
@@ -211,6 +213,9 @@ pub struct SlidingEstimator {
     /// Next write position in `0..τ`; when the window is full, also the position of its oldest sample.
     head: usize,
     filled: usize,
+    /// The sample the last [`SlidingEstimator::store`] overwrote (in causal mode, the oldest of the last
+    /// estimate's window).
+    evicted: f64,
     /// Forward transform and MAD medians of the fast path.
     fast: Fast,
     /// The estimate as a linear form of the thresholded coefficients (see [`PointSynthesis`]).
@@ -228,8 +233,17 @@ pub struct SlidingEstimator {
     gains: Vec<f64>,
     /// `√(2 ln τ)`, the universal threshold per unit σ ([`universal_threshold`]`(1, τ)`).
     factor: f64,
+    /// `0.6745 / factor` (`lambda_bound::median_per_lambda`).
+    median_per_lambda: f64,
     plan: Dwt,
     last: Option<ShrinkSummary>,
+    /// Rank-1 path: the levels (bit L − 1 for level L) whose λ the last estimate did not need exactly
+    /// (`lambda_bound`: it zeroes every coefficient read whatever its value); `lambdas` holds +∞ there until
+    /// [`SlidingEstimator::last_reconstruction`] computes them.
+    pending: u64,
+    /// Rank-1 path: `last` holds only the count of the finest level; [`SlidingEstimator::last_summary`]
+    /// computes the zeroed count (and σ, λ of the finest level if pending) from the kept band.
+    summary_lazy: bool,
     /// Whether the CPU has AVX2 ([`SlidingEstimator::push`] then runs a build of itself for it).
     #[cfg(target_arch = "x86_64")]
     avx2: bool,
@@ -322,6 +336,7 @@ impl SlidingEstimator {
             ring: vec![0.0; 2 * config.window],
             head: 0,
             filled: 0,
+            evicted: 0.0,
             fast,
             point,
             recon: vec![0.0; config.window],
@@ -332,8 +347,11 @@ impl SlidingEstimator {
             scratch: vec![0.0; longest],
             gains,
             factor: universal_threshold(1.0, config.window),
+            median_per_lambda: median_per_lambda(universal_threshold(1.0, config.window)),
             plan,
             last: None,
+            pending: 0,
+            summary_lazy: false,
             #[cfg(target_arch = "x86_64")]
             avx2: std::arch::is_x86_feature_detected!("avx2"),
         })
@@ -420,8 +438,51 @@ impl SlidingEstimator {
     }
 
     /// Threshold statistics of the most recent estimate.
+    ///
+    /// On the rank-1 path the zeroed count, and σ and λ of the finest level when the estimate did not need
+    /// them (`lambda_bound`), are computed here from the kept coefficients of that window (allocation-free
+    /// for bands of up to 512 coefficients), the same values as an eager computation.
     pub fn last_summary(&self) -> Option<ShrinkSummary> {
-        self.last
+        let s = self.last?;
+        let Fast::Rank1 { r1, .. } = &self.fast else { return Some(s) };
+        if !self.summary_lazy {
+            return Some(s);
+        }
+        let finest = r1.detail(1);
+        let (sigma_finest, lambda_finest) = if self.pending & 1 != 0 {
+            let sigma = median_abs_of(finest) / MAD_NORMAL_CONSTANT;
+            (sigma, sigma * self.factor)
+        } else {
+            (s.sigma_finest, s.lambda_finest)
+        };
+        let zeroed_finest = match self.lambdas.first().copied().flatten() {
+            Some(_) => zeroed_count(finest, lambda_finest, self.rule.kind),
+            None => finest.iter().filter(|v| **v == 0.0).count(),
+        };
+        Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, ..s })
+    }
+
+    /// Rank-1 path: compute the thresholds the last estimate left pending (exact medians of the kept bands).
+    fn resolve_pending(&mut self) {
+        if self.pending == 0 {
+            return;
+        }
+        if let Fast::Rank1 { r1, .. } = &self.fast {
+            let scratch = &mut self.scratch;
+            let (sigma_finest, lambda_finest) = level_lambdas_by(
+                self.window,
+                self.factor,
+                self.plan.levels(),
+                &self.rule,
+                &self.gains,
+                |level| median_abs(r1.detail(level), scratch),
+                &mut self.lambdas,
+            );
+            if let Some(s) = self.last.as_mut() {
+                (s.sigma_finest, s.lambda_finest) = (sigma_finest, lambda_finest);
+            }
+        }
+        self.pending = 0;
     }
 
     /// Denoised reconstruction of the most recent window, oldest to newest (valid after an estimate; all zeros
@@ -429,6 +490,26 @@ impl SlidingEstimator {
     /// here, on demand, from the thresholded coefficients of that window.
     pub fn last_reconstruction(&mut self) -> &[f64] {
         if !self.recon_valid && self.last.is_some() {
+            if !self.plan_current && self.estimator_mode == EstimatorMode::Causal {
+                // The estimate's window is the one before the newest sample, which the fast path's state has moved
+                // past: decompose it again ([`Dwt::forward`], the coefficients the circular path has bit for bit,
+                // the rank-1 path to rounding) with its thresholds.
+                // its oldest sample was overwritten by the newest one (`evicted`), the others follow in the ring
+                let start = if self.head == 0 { self.window - 1 } else { self.head - 1 };
+                if let (Some(rest), Some((first, others))) =
+                    (self.ring.get(start + 1..start + self.window), self.recon.split_first_mut())
+                {
+                    *first = self.evicted;
+                    others.copy_from_slice(rest);
+                }
+                // Lengths match by construction.
+                let _ = self.plan.forward(&self.recon);
+                let scratch = &mut self.scratch;
+                level_lambdas(&self.plan, &self.rule, &self.gains, |_, d| median_abs(d, scratch), &mut self.lambdas);
+                self.pending = 0;
+                self.plan_current = true;
+                self.shrunk = false;
+            }
             if !self.plan_current {
                 match &self.fast {
                     Fast::Circular { circ, .. } => circ.write_to(&mut self.plan),
@@ -438,6 +519,7 @@ impl SlidingEstimator {
                 self.plan_current = true;
             }
             if !self.shrunk {
+                self.resolve_pending();
                 apply_lambdas(&mut self.plan, &self.lambdas, self.rule.kind);
                 self.shrunk = true;
             }
@@ -450,6 +532,7 @@ impl SlidingEstimator {
 
     #[inline(always)]
     fn store(&mut self, sample: f64) {
+        self.evicted = self.ring[self.head];
         self.ring[self.head] = sample;
         self.ring[self.head + self.window] = sample;
         match &mut self.fast {
@@ -475,22 +558,57 @@ impl SlidingEstimator {
             Fast::Rank1 { r1, medians } => {
                 r1.forward();
                 let start = r1.window_start();
-                let (sigma_finest, lambda_finest) = level_lambdas_by(
-                    n,
-                    self.factor,
-                    levels,
-                    &self.rule,
-                    &self.gains,
-                    |level| medians.median_abs(level, r1.detail(level), start),
-                    &mut self.lambdas,
-                );
-                let finest = r1.detail(1);
-                let zeroed_finest = match self.lambdas.first().copied().flatten() {
-                    Some(lambda) => zeroed_count(finest, lambda, kind),
-                    None => finest.iter().filter(|v| **v == 0.0).count(),
+                self.pending = 0;
+                let (sigma_finest, lambda_finest) = match self.rule.sigma {
+                    NoiseSigma::Mad => {
+                        let factor = self.factor;
+                        let point = &self.point;
+                        let read_max = |l: usize| point.max_abs_read_rotated(l, (r1.detail(l), r1.detail_rotation(l)));
+                        let pending = &mut self.pending;
+                        let k = self.median_per_lambda;
+                        // λ of `level` from its band, or +∞ where it zeroes every coefficient read from the levels
+                        // `reads` it applies to whatever its value (`lambda_bound`): then the same +0.0 terms (bands
+                        // of at most 8 values: their median by a sorting network costs no more than the count)
+                        let mut lambda_at = |level: usize, reads: std::ops::RangeInclusive<usize>| -> (f64, f64) {
+                            let d = r1.detail(level);
+                            if d.len() > 8 {
+                                let m = reads.map(read_max).fold(0.0, f64::max);
+                                if let Some(t) = median_floor(m, k, factor, kind) {
+                                    if median_at_least(d, t) {
+                                        *pending |= 1 << (level - 1);
+                                        return (f64::NAN, f64::INFINITY);
+                                    }
+                                }
+                            }
+                            let sigma = medians.median_abs(level, d, start) / MAD_NORMAL_CONSTANT;
+                            // λ = σ · √(2 ln τ), as `level_lambdas_by` (τ ≥ 4)
+                            (sigma, sigma * factor)
+                        };
+                        let (last, per_level) = match self.rule.scope {
+                            ThresholdScope::Finest => (1, false),
+                            ThresholdScope::AllLevels => (levels, false),
+                            ThresholdScope::LevelDependent => (levels, true),
+                        };
+                        let (sigma1, lambda1) = lambda_at(1, if per_level { 1..=1 } else { 1..=last });
+                        for (li, l) in self.lambdas.iter_mut().enumerate() {
+                            let level = li + 1;
+                            *l = match level {
+                                _ if level > last || level > levels => None,
+                                1 => Some(lambda1),
+                                _ if per_level => Some(lambda_at(level, level..=level).1),
+                                _ => Some(lambda1),
+                            };
+                        }
+                        (sigma1, lambda1)
+                    }
+                    NoiseSigma::Known(_) => {
+                        level_lambdas_by(n, self.factor, levels, &self.rule, &self.gains, |_| 0.0, &mut self.lambdas)
+                    }
                 };
-                self.last =
-                    Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest, count_finest: finest.len() });
+                let count_finest = r1.detail(1).len();
+                // the zeroed count (and σ, λ if pending) on demand, in `last_summary`
+                self.last = Some(ShrinkSummary { sigma_finest, lambda_finest, zeroed_finest: 0, count_finest });
+                self.summary_lazy = true;
                 self.shrunk = false;
                 self.plan_current = false;
                 self.recon_valid = false;
@@ -561,6 +679,15 @@ impl SlidingEstimator {
         let r = self.last_reconstruction();
         let (last, previous) = (r[r.len() - 1], r[r.len() - 2]);
         Some(if linear { 2.0 * last - previous } else { last })
+    }
+}
+
+/// `median(|d|)` with a scratch on the stack up to 512 values (allocated beyond).
+fn median_abs_of(d: &[f64]) -> f64 {
+    let mut scratch = [0.0; 512];
+    match scratch.get_mut(..d.len()) {
+        Some(s) => median_abs(d, s),
+        None => median_abs(d, &mut vec![0.0; d.len()]),
     }
 }
 

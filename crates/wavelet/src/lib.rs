@@ -14,6 +14,8 @@
 //! * `rank1_dwt` (private): the same by rank-1 updates of the circular undecimated transform, exact to
 //!   rounding (the estimator's default fast path under periodisation when `2^L` divides the window).
 //! * `pivot_median` (private): `median(|d|)` by counting around the previous median, then a short scan.
+//! * `lambda_bound` (private): when a threshold zeroes every coefficient the estimate reads whatever its exact
+//!   value — a lower bound on λ from one counting pass instead of the median.
 //! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
 //! * `running_mad` (private): the MAD medians of a sliding window's detail bands, kept incrementally.
 //! * [`sliding_dwt`]: the multi-level DWT of a sliding window, reading the edge-independent coefficients
@@ -42,6 +44,7 @@ pub mod denoise;
 pub mod dwt;
 pub mod error;
 pub mod estimator;
+mod lambda_bound;
 pub mod mode;
 pub mod multilevel;
 mod pivot_median;

@@ -88,6 +88,24 @@ fn median_abs_near(d: &[f64], pivot: f64, scratch: &mut [f64]) -> f64 {
     }
 }
 
+/// A certificate that `median(|d|)` (as [`crate::median_abs`]) is at least `t`: no value is NaN and at most
+/// `⌊(n − 1)/2⌋` values of `|d|` lie below t, so that both middle ranks are ≥ t, and so is their floating-point
+/// mean (sufficient, not necessary: with an even count the median may reach t with its lower middle rank below). One branch-free counting pass, nothing stored, which the compiler vectorises (four lanes inside
+/// [`crate::SlidingEstimator::push`]'s AVX2 build); an empty band has the median 0.
+#[inline(always)]
+pub(crate) fn median_at_least(d: &[f64], t: f64) -> bool {
+    let (mut below, mut nan) = (0usize, false);
+    for v in d {
+        let a = v.abs();
+        below += (a < t) as usize;
+        nan |= a.is_nan();
+    }
+    match d.len().checked_sub(1) {
+        Some(m) => !nan && below <= m / 2,
+        None => t <= 0.0,
+    }
+}
+
 /// The values of ranks `r_lo`, `r_hi` (within B below and A at or above the c-th) from the lists.
 #[inline(always)]
 fn ranks<const B: usize, const A: usize>(l: &Lists<B, A>, c: usize, r_lo: usize, r_hi: usize) -> (f64, f64) {
@@ -461,5 +479,44 @@ mod tests {
             assert_eq!(pm.median_abs(2, &d[..15], k).to_bits(), median_abs(&d[..15], &mut s1).to_bits(), "k={k}");
         }
         assert_eq!(pm.median_abs(3, &x[..4], 0), 0.0);
+    }
+
+    /// [`median_at_least`] against the sorted values for every length up to 40 (the lower middle rank at least t,
+    /// and then the median too), thresholds at, between and around the values, ties, signed zeros, infinities
+    /// and NaN.
+    #[test]
+    fn median_at_least_equals_the_comparison_with_the_median() {
+        let mut state = 0x0bad_cafe_dead_beefu64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut s1 = [0.0; 64];
+        for n in 0..40 {
+            for round in 0..60 {
+                let mut d: Vec<f64> =
+                    (0..n).map(|_| if round % 3 == 0 { (next() * 6.0).round() / 2.0 } else { next() }).collect();
+                if round % 10 == 7 && n > 0 {
+                    let at = (((next() + 0.5) * n as f64) as usize).min(n - 1);
+                    d[at] = [f64::INFINITY, f64::NEG_INFINITY, f64::NAN][round % 3];
+                }
+                let median = median_abs(&d, &mut s1);
+                let mut probes: Vec<f64> = d.iter().map(|v| v.abs()).collect();
+                probes.extend([0.0, -0.0, median, f64::INFINITY, (next() + 0.5) * 0.6]);
+                probes.extend(d.iter().map(|v| f64::from_bits(v.abs().to_bits() + 1)));
+                for t in probes.into_iter().filter(|t| !t.is_nan()) {
+                    // the lower middle rank at least t (sufficient for the median, the mean of both middle ranks)
+                    let mut sorted: Vec<f64> = d.iter().map(|v| v.abs()).collect();
+                    sorted.sort_by(f64::total_cmp);
+                    let lower = sorted.get(n.saturating_sub(1) / 2).copied().unwrap_or(0.0);
+                    let want = !d.iter().any(|v| v.is_nan()) && lower >= t;
+                    let got = median_at_least(&d, t);
+                    assert_eq!(got, want, "n={n} t={t} median={median} {d:?}");
+                    assert!(!got || median >= t, "n={n} t={t} median={median} {d:?}");
+                }
+            }
+        }
     }
 }

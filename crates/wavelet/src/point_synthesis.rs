@@ -128,13 +128,6 @@ impl PointSynthesis {
         lambdas: &[Option<f64>],
         kind: ThresholdKind,
     ) -> f64 {
-        #[inline(always)]
-        fn at(c: &[f64], rot: usize, i: usize) -> f64 {
-            let j = rot + i;
-            // the wrap as a mask (no branch)
-            let j = j - (c.len() & ((j >= c.len()) as usize).wrapping_neg());
-            c.get(j).copied().unwrap_or(0.0)
-        }
         let (a, rot) = approx;
         let mut sum: f64 = self.approx.iter().map(|&(i, w)| w * at(a, rot, i)).sum();
         for (level, weights) in self.details.iter().enumerate() {
@@ -149,6 +142,16 @@ impl PointSynthesis {
         sum
     }
 
+    /// The largest `|c|` of the coefficients the form reads from detail level `level` (1 = finest), held
+    /// rotated as in [`PointSynthesis::evaluate_shrunk_rotated`] (0 for a level it does not read; a NaN is
+    /// passed over).
+    #[inline]
+    pub(crate) fn max_abs_read_rotated(&self, level: usize, detail: (&[f64], usize)) -> f64 {
+        let (c, rot) = detail;
+        let Some(weights) = level.checked_sub(1).and_then(|li| self.details.get(li)) else { return 0.0 };
+        weights.iter().map(|&(i, _)| at(c, rot, i).abs()).fold(0.0, |m, v| if v > m { v } else { m })
+    }
+
     /// Indices of the coarsest approximation the form reads (ascending).
     pub(crate) fn approx_indices(&self) -> impl Iterator<Item = usize> + '_ {
         self.approx.iter().map(|&(i, _)| i)
@@ -158,6 +161,15 @@ impl PointSynthesis {
     pub fn terms(&self) -> usize {
         self.approx.len() + self.details.iter().map(Vec::len).sum::<usize>()
     }
+}
+
+/// Coefficient i of a band held rotated: `c[(rot + i) mod c.len()]` (`rot < c.len()`, i < `c.len()`).
+#[inline(always)]
+fn at(c: &[f64], rot: usize, i: usize) -> f64 {
+    let j = rot + i;
+    // the wrap as a mask (no branch)
+    let j = j - (c.len() & ((j >= c.len()) as usize).wrapping_neg());
+    c.get(j).copied().unwrap_or(0.0)
 }
 
 fn sparse(w: &[f64]) -> Vec<(usize, f64)> {

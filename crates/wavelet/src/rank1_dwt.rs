@@ -442,7 +442,8 @@ impl Rank1Dwt {
     }
 
     /// Copy the last window's coefficients into `plan` (the plan given to [`Rank1Dwt::new`], or a clone), in
-    /// window order.
+    /// window order: those read out by the last [`Rank1Dwt::forward`], so later pushes do not change them —
+    /// except with [`Rank1Dwt::approx_only`], whose approximation is read from the bands.
     pub(crate) fn write_to(&self, plan: &mut Dwt) {
         for level in 1..self.bands.len() {
             if let (Some(d), Some(b)) = (plan.detail_mut(level), self.bands.get(level - 1)) {
@@ -454,9 +455,12 @@ impl Rank1Dwt {
             }
         }
         if let Some(b) = self.bands.last() {
+            // read out whole by the last `forward` unless only some were (then from the bands, which must not
+            // have moved since)
             let p = self.slot;
+            let whole = self.approx_needed.is_none();
             for (k, a) in plan.approx_mut().iter_mut().enumerate().take(b.coeffs.len()) {
-                *a = b.value(p, k);
+                *a = if whole { b.coeffs[b.slot_of(k)] } else { b.value(p, k) };
             }
         }
     }

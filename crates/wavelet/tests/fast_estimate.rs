@@ -72,6 +72,15 @@ fn compare(cfg: EstimatorConfig, samples: &[f64]) -> Result<f64, String> {
                 }
                 worst = worst.max(e);
                 estimates += 1;
+                // the whole reconstruction on demand, also in causal mode where the window has moved on
+                if k % 5 == 0 {
+                    let want = full.last_reconstruction().to_vec();
+                    let r = fast.last_reconstruction().iter().zip(&want).map(|(p, q)| (p - q).abs());
+                    let e = r.fold(0.0, f64::max) / (1.0 + max_abs);
+                    if e.is_nan() || e > 1e-12 {
+                        return Err(format!("{label} k={k}: reconstruction differs by {e:e} (relative)"));
+                    }
+                }
             }
             _ => return Err(format!("{label} k={k}: fast {a:?} full {b:?}")),
         }
@@ -200,6 +209,15 @@ fn compare_rank1(cfg: EstimatorConfig, samples: &[f64]) -> Result<Rank1Stats, St
         }
         if sf.count_finest != sb.count_finest {
             return Err(format!("{label} k={k}: counts {sf:?} vs {sb:?}"));
+        }
+        // the whole reconstruction on demand (thresholds the estimate left pending computed then), also in causal
+        // mode where the window has moved on
+        if k % 5 == 0 {
+            let want = full.last_reconstruction().to_vec();
+            let worst = fast.last_reconstruction().iter().zip(&want).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+            if worst.is_nan() || worst > 1e-12 * scale {
+                return Err(format!("{label} k={k}: reconstruction differs by {worst:e}"));
+            }
         }
         st.estimates += 1;
         st.estimate = st.estimate.max(e);
