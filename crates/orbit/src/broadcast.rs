@@ -10,6 +10,25 @@
 //! the consumer's business (see [`crate::emission`]).
 //!
 //! The clock bias returned excludes the group delay T_GD: see [`crate::group_delay`].
+//!
+//! # Trigonometry
+//!
+//! Table 20-IV as written costs seven sin/cos pairs and an arctangent per evaluation (Kepler's iterations,
+//! E_k, ν_k, 2Φ_k, u_k, i_k, Ω_k). The same quantities come from two library calls by exact identities:
+//! - Kepler's equation: sin/cos of M_k once; every Newton iterate's sin/cos by angle addition with the step's
+//!   Taylor sin/cos ([`step_sin_cos`]), including the last step, so that sin E_k and cos E_k come out of the
+//!   solve;
+//! - ν_k is never formed: sin ν = √(1−e²) sin E / (1 − e cos E), cos ν = (cos E − e) / (1 − e cos E);
+//!   Φ_k = ν_k + ω by angle addition with sin/cos ω of the record ([`RecordConstants`]), 2Φ_k by the double
+//!   angle; u_k = Φ_k + δu_k and i_k = i₀ + (δi_k + IDOT t_k) by angle addition with the small corrections'
+//!   Taylor sin/cos and sin/cos i₀ of the record;
+//! - Ω_k: the one remaining library call (its rate term reaches 0.5 rad over a fit interval).
+//!
+//! Each identity holds exactly; in f64 they agree with the library evaluation to a few ulps of the unit
+//! circle (≈ 10⁻⁸ m on a 2.66·10⁷ m orbit radius). [`RecordConstants`] holds what depends on the record alone
+//! (A, n, √(1−e²), sin/cos ω and i₀, …): [`crate::EphemerisStore`] keeps one per record, a lone
+//! [`sat_state`] computes it. Cost of the engine's per-epoch [`crate::EpochStates::fill`] (callgrind, UPC
+//! L1+L2, ≈ 9 satellites): see [`crate::epoch_states`].
 
 use crate::emission::{small_angle_sin_cos, SMALL_ANGLE_RAD};
 use crate::OrbitError;
@@ -20,6 +39,41 @@ use rtkwave_core::{Ecef, GpsEphemeris, GpsTime, SatState};
 const KEPLER_TOL_RAD: f64 = 1e-13;
 /// Newton iterations allowed for Kepler's equation (converges in ≤ 5 for GPS eccentricities).
 const KEPLER_MAX_ITER: usize = 30;
+/// Below this |step|, rad, [`step_sin_cos`] uses its Taylor polynomials; the first Newton step from M is
+/// ≈ e sin M / (1 − e cos M), i.e. below 0.031 for every GPS eccentricity (≤ 0.03).
+pub const STEP_TAYLOR_RAD: f64 = 0.05;
+
+/// `(sin θ, cos θ)` for a Newton step of Kepler's equation: [`small_angle_sin_cos`] below [`SMALL_ANGLE_RAD`];
+/// below [`STEP_TAYLOR_RAD`] the Taylor polynomials to θ⁹ and θ⁸, whose first omitted terms
+/// (θ¹¹/11! < 1.3·10⁻²² and θ¹⁰/10! < 2.7·10⁻²⁰ at 0.05 rad) are far below an ulp of the results; the library
+/// call beyond.
+#[inline]
+pub fn step_sin_cos(theta_rad: f64) -> (f64, f64) {
+    let a = theta_rad.abs();
+    if a < SMALL_ANGLE_RAD {
+        small_angle_sin_cos(theta_rad)
+    } else if a < STEP_TAYLOR_RAD {
+        let t2 = theta_rad * theta_rad;
+        const S3: f64 = -1.0 / 6.0;
+        const S5: f64 = 1.0 / 120.0;
+        const S7: f64 = -1.0 / 5040.0;
+        const S9: f64 = 1.0 / 362_880.0;
+        const C4: f64 = 1.0 / 24.0;
+        const C6: f64 = -1.0 / 720.0;
+        const C8: f64 = 1.0 / 40_320.0;
+        let s = theta_rad + theta_rad * t2 * (S3 + t2 * (S5 + t2 * (S7 + t2 * S9)));
+        let c = 1.0 + t2 * (-0.5 + t2 * (C4 + t2 * (C6 + t2 * C8)));
+        (s, c)
+    } else {
+        theta_rad.sin_cos()
+    }
+}
+
+/// `(sin(a + δ), cos(a + δ))` from `(sin a, cos a)` and `(sin δ, cos δ)` (angle addition).
+#[inline]
+fn add_angle((sa, ca): (f64, f64), (sd, cd): (f64, f64)) -> (f64, f64) {
+    (sa * cd + ca * sd, ca * cd - sa * sd)
+}
 
 /// Solves Kepler's equation M = E − e sin E for the eccentric anomaly E (Newton's method), rad.
 ///
@@ -27,29 +81,35 @@ const KEPLER_MAX_ITER: usize = 30;
 /// The mean anomaly is first reduced to [−π, π) (E − M is 2π-periodic in M), so the result lies within
 /// [−π − e, π + e).
 pub fn eccentric_anomaly(mean_anomaly_rad: f64, e: f64) -> Option<f64> {
+    eccentric_anomaly_sin_cos(mean_anomaly_rad, e).map(|(ek, _, _)| ek)
+}
+
+/// [`eccentric_anomaly`] with sin E and cos E: `(E, sin E, cos E)`.
+///
+/// One library sin/cos (of the starting point); each Newton iterate's sin/cos follows by angle addition with
+/// the step's sin/cos ([`step_sin_cos`]: Taylor polynomials for every step of a GPS orbit), the last step's
+/// included, so that the returned sin E and cos E are those of the returned E to within a few ulps.
+pub fn eccentric_anomaly_sin_cos(mean_anomaly_rad: f64, e: f64) -> Option<(f64, f64, f64)> {
     use std::f64::consts::{PI, TAU};
     if !(mean_anomaly_rad.is_finite() && e.is_finite()) {
         return None;
     }
-    let mean_anomaly_rad = (mean_anomaly_rad + PI).rem_euclid(TAU) - PI;
+    // (M + π) mod 2π − π; the library remainder only when M + π is outside [0, 2π) (it returns its argument
+    // unchanged inside, so the result is the same bits either way).
+    let shifted = mean_anomaly_rad + PI;
+    let mean_anomaly_rad = if (0.0..TAU).contains(&shifted) { shifted } else { shifted.rem_euclid(TAU) } - PI;
     let mut ek = if e > 0.8 { PI.copysign(mean_anomaly_rad) } else { mean_anomaly_rad };
     let (mut sin_ek, mut cos_ek) = ek.sin_cos();
     for _ in 0..KEPLER_MAX_ITER {
         let f = ek - e * sin_ek - mean_anomaly_rad;
         let step = f / (1.0 - e * cos_ek);
         ek -= step;
+        // sin(E − step), cos(E − step).
+        let (sd, cd) = step_sin_cos(step);
+        (sin_ek, cos_ek) = (sin_ek * cd - cos_ek * sd, cos_ek * cd + sin_ek * sd);
         if step.abs() < KEPLER_TOL_RAD {
-            return Some(ek);
+            return Some((ek, sin_ek, cos_ek));
         }
-        // sin and cos of the new iterate: once the step is small (from the second step on for GPS
-        // eccentricities) by the angle-addition formulas with the Taylor sin/cos of the step, within a few ulps
-        // of libm; the libm call otherwise. Halves the transcendental calls of a solve.
-        (sin_ek, cos_ek) = if step.abs() < SMALL_ANGLE_RAD {
-            let (sd, cd) = small_angle_sin_cos(step);
-            (sin_ek * cd - cos_ek * sd, cos_ek * cd + sin_ek * sd)
-        } else {
-            ek.sin_cos()
-        };
     }
     None
 }
@@ -98,8 +158,49 @@ pub fn validate(eph: &GpsEphemeris) -> Result<(), OrbitError> {
 /// `t` is GPS system time (the caller corrects the satellite's own time tag by this very offset; see
 /// [`crate::emission`]).
 pub fn clock_at(eph: &GpsEphemeris, t: GpsTime) -> Result<(f64, f64), OrbitError> {
-    let k = kepler(eph, t)?;
+    validate(eph)?;
+    let (a_m, n_rad_s) = mean_motion(eph);
+    let k = kepler_with(eph, a_m, n_rad_s, t)?;
     Ok(clock_from(eph, t, &k))
+}
+
+/// What the evaluation of a record needs that depends on the record alone (module docs), computed once per
+/// record by [`crate::EphemerisStore`] (and per call by a lone [`sat_state`]): the same operations either way,
+/// hence the same bits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordConstants {
+    /// Semi-major axis A = (√A)², m.
+    pub a_m: f64,
+    /// Corrected mean motion n = √(μ/A³) + Δn, rad/s.
+    pub n_rad_s: f64,
+    /// √(1 − e²).
+    pub sqrt_1me2: f64,
+    /// sin ω, cos ω (argument of perigee).
+    pub sin_omega: f64,
+    /// cos ω.
+    pub cos_omega: f64,
+    /// sin i₀, cos i₀ (inclination at t_oe).
+    pub sin_i0: f64,
+    /// cos i₀.
+    pub cos_i0: f64,
+}
+
+impl RecordConstants {
+    /// The constants of `eph` (a record that passed [`validate`]).
+    pub fn new(eph: &GpsEphemeris) -> Self {
+        let (a_m, n_rad_s) = mean_motion(eph);
+        let (sin_omega, cos_omega) = eph.omega_rad.sin_cos();
+        let (sin_i0, cos_i0) = eph.i0_rad.sin_cos();
+        RecordConstants { a_m, n_rad_s, sqrt_1me2: (1.0 - eph.e * eph.e).sqrt(), sin_omega, cos_omega, sin_i0, cos_i0 }
+    }
+}
+
+/// A = (√A)² and n = √(μ/A³) + Δn (IS-GPS-200 Table 20-IV).
+#[inline]
+fn mean_motion(eph: &GpsEphemeris) -> (f64, f64) {
+    let a_m = eph.sqrt_a * eph.sqrt_a;
+    let n0 = (GM_GPS_M3_S2 / (a_m * a_m * a_m)).sqrt();
+    (a_m, n0 + eph.delta_n_rad_s)
 }
 
 /// Anomalies at one instant.
@@ -111,31 +212,31 @@ pub(crate) struct KeplerState {
     n_rad_s: f64,
     /// Semi-major axis A, m.
     a_m: f64,
-    /// Eccentric anomaly E_k, rad.
-    ek_rad: f64,
+    /// sin E_k and cos E_k of the eccentric anomaly E_k.
+    sin_ek: f64,
+    cos_ek: f64,
 }
 
-fn kepler(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
-    validate(eph)?;
-    kepler_validated(eph, t)
+/// Kepler's equation at `t` for a record that already passed [`validate`], with its constants.
+pub(crate) fn kepler_validated(eph: &GpsEphemeris, c: &RecordConstants, t: GpsTime) -> Result<KeplerState, OrbitError> {
+    kepler_with(eph, c.a_m, c.n_rad_s, t)
 }
 
-/// [`kepler`] for a record that already passed [`validate`].
-pub(crate) fn kepler_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<KeplerState, OrbitError> {
-    let a_m = eph.sqrt_a * eph.sqrt_a;
-    let n0 = (GM_GPS_M3_S2 / (a_m * a_m * a_m)).sqrt();
-    let n_rad_s = n0 + eph.delta_n_rad_s;
+fn kepler_with(eph: &GpsEphemeris, a_m: f64, n_rad_s: f64, t: GpsTime) -> Result<KeplerState, OrbitError> {
     // t_k = t − t_oe; GpsTime is continuous across weeks, so no week-crossover fold is needed here.
     let tk_s = seconds_between(t, eph.toe);
     let mk = eph.m0_rad + n_rad_s * tk_s;
-    let ek_rad =
-        eccentric_anomaly(mk, eph.e).ok_or(OrbitError::KeplerNotConverged { sat: eph.sat, toe: eph.toe, e: eph.e })?;
-    Ok(KeplerState { tk_s, n_rad_s, a_m, ek_rad })
+    let (_, sin_ek, cos_ek) = eccentric_anomaly_sin_cos(mk, eph.e).ok_or(OrbitError::KeplerNotConverged {
+        sat: eph.sat,
+        toe: eph.toe,
+        e: eph.e,
+    })?;
+    Ok(KeplerState { tk_s, n_rad_s, a_m, sin_ek, cos_ek })
 }
 
 fn clock_from(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState) -> (f64, f64) {
     let dt = seconds_between(t, eph.toc);
-    let (sin_e, cos_e) = k.ek_rad.sin_cos();
+    let (sin_e, cos_e) = (k.sin_ek, k.cos_ek);
     let e_dot = k.n_rad_s / (1.0 - eph.e * cos_e);
     let rel_s = REL_F_S_PER_SQRT_M * eph.e * eph.sqrt_a * sin_e;
     let rel_rate = REL_F_S_PER_SQRT_M * eph.e * eph.sqrt_a * cos_e * e_dot;
@@ -153,41 +254,42 @@ fn clock_from(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState) -> (f64, f64) {
 /// u_k = Φ_k + δu_k, r_k = A(1 − e cos E_k) + δr_k, i_k = i₀ + δi_k + IDOT t_k,
 /// x'_k = r_k cos u_k, y'_k = r_k sin u_k, Ω_k = Ω₀ + (Ω̇ − Ω̇_e) t_k − Ω̇_e t_oe,
 /// x_k = x'_k cos Ω_k − y'_k cos i_k sin Ω_k, y_k = x'_k sin Ω_k + y'_k cos i_k cos Ω_k, z_k = y'_k sin i_k.
+/// The angles enter through their sines and cosines only, obtained by the identities of the module docs.
 ///
 /// The velocity is the exact time derivative of these expressions (Ė_k = n / (1 − e cos E_k),
 /// ν̇_k = Ė_k √(1−e²) / (1 − e cos E_k), and the chain rule through every harmonic correction).
 pub fn sat_state(eph: &GpsEphemeris, t: GpsTime) -> Result<SatState, OrbitError> {
     validate(eph)?;
-    sat_state_validated(eph, t)
+    sat_state_validated(eph, &RecordConstants::new(eph), t)
 }
 
 /// [`sat_state`] for a record that already passed [`validate`] (every record of an [`crate::EphemerisStore`]
-/// did, when the store was built, and the store's records cannot change): the same arithmetic without the
-/// checks.
-pub(crate) fn sat_state_validated(eph: &GpsEphemeris, t: GpsTime) -> Result<SatState, OrbitError> {
-    let k = kepler_validated(eph, t)?;
-    Ok(state_from_kepler(eph, t, &k))
+/// did, when the store was built, and the store's records cannot change), with its constants: the same
+/// arithmetic without the checks.
+pub(crate) fn sat_state_validated(eph: &GpsEphemeris, c: &RecordConstants, t: GpsTime) -> Result<SatState, OrbitError> {
+    let k = kepler_validated(eph, c, t)?;
+    Ok(state_from_kepler(eph, c, t, &k))
 }
 
 /// The rest of [`sat_state`] once Kepler's equation is solved ([`kepler_validated`] of the same `eph` and `t`):
 /// split so that a table of many satellites can solve all their Kepler equations first, then evaluate all
 /// their states (independent chains the CPU overlaps; the same arithmetic, the same bits).
 #[inline]
-pub(crate) fn state_from_kepler(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState) -> SatState {
+pub(crate) fn state_from_kepler(eph: &GpsEphemeris, c: &RecordConstants, t: GpsTime, k: &KeplerState) -> SatState {
     let e = eph.e;
-    let (sin_e, cos_e) = k.ek_rad.sin_cos();
+    let (sin_e, cos_e) = (k.sin_ek, k.cos_ek);
     let one_minus_ecos = 1.0 - e * cos_e;
-    let sqrt_1me2 = (1.0 - e * e).sqrt();
-    let nu = (sqrt_1me2 * sin_e).atan2(cos_e - e);
-    let phi = nu + eph.omega_rad;
-    let (s2p, c2p) = (2.0 * phi).sin_cos();
+    let sqrt_1me2 = c.sqrt_1me2;
+    // sin ν, cos ν (true anomaly) from E; Φ = ν + ω and 2Φ by angle addition (module docs).
+    let inv = 1.0 / one_minus_ecos;
+    let (sin_nu, cos_nu) = (sqrt_1me2 * sin_e * inv, (cos_e - e) * inv);
+    let (sp, cp) = add_angle((sin_nu, cos_nu), (c.sin_omega, c.cos_omega));
+    let (s2p, c2p) = (2.0 * sp * cp, (cp - sp) * (cp + sp));
 
     let du = eph.cus_rad * s2p + eph.cuc_rad * c2p;
     let dr = eph.crs_m * s2p + eph.crc_m * c2p;
     let di = eph.cis_rad * s2p + eph.cic_rad * c2p;
-    let u = phi + du;
     let r = k.a_m * one_minus_ecos + dr;
-    let inc = eph.i0_rad + di + eph.idot_rad_s * k.tk_s;
 
     // Rates.
     let e_dot = k.n_rad_s / one_minus_ecos;
@@ -196,7 +298,9 @@ pub(crate) fn state_from_kepler(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState)
     let r_dot = k.a_m * e * sin_e * e_dot + 2.0 * nu_dot * (eph.crs_m * c2p - eph.crc_m * s2p);
     let inc_dot = eph.idot_rad_s + 2.0 * nu_dot * (eph.cis_rad * c2p - eph.cic_rad * s2p);
 
-    let (su, cu) = u.sin_cos();
+    // u = Φ + δu, i = i₀ + (δi + IDOT t_k): small corrections added to known sines and cosines.
+    let (su, cu) = add_angle((sp, cp), small_angle_sin_cos(du));
+    let (si, ci) = add_angle((c.sin_i0, c.cos_i0), small_angle_sin_cos(di + eph.idot_rad_s * k.tk_s));
     let xp = r * cu;
     let yp = r * su;
     let xp_dot = r_dot * cu - r * u_dot * su;
@@ -205,7 +309,6 @@ pub(crate) fn state_from_kepler(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState)
     let omega_k_dot = eph.omega_dot_rad_s - EARTH_ROTATION_RAD_S;
     let omega_k = eph.omega0_rad + omega_k_dot * k.tk_s - EARTH_ROTATION_RAD_S * eph.toe.tow_s();
     let (so, co) = omega_k.sin_cos();
-    let (si, ci) = inc.sin_cos();
 
     let x = xp * co - yp * ci * so;
     let y = xp * so + yp * ci * co;
@@ -303,6 +406,69 @@ mod tests {
         let (b, _) = clock_at(&eph, eph.toe).unwrap();
         assert!((b - REL_F_S_PER_SQRT_M * 0.01 * 5153.7).abs() < 1e-15);
         assert!((b + 22.897e-9).abs() < 0.01e-9);
+    }
+
+    /// IS-GPS-200 Table 20-IV as written (library sin/cos of every angle, ν by atan2, Kepler by Newton with a
+    /// library sin/cos per iterate): the reference the identities of the module docs are checked against.
+    fn table_as_written(eph: &GpsEphemeris, t: GpsTime) -> Ecef {
+        let a = eph.sqrt_a * eph.sqrt_a;
+        let n = (GM_GPS_M3_S2 / (a * a * a)).sqrt() + eph.delta_n_rad_s;
+        let tk = seconds_between(t, eph.toe);
+        let m = eph.m0_rad + n * tk;
+        let mut ek = m;
+        for _ in 0..50 {
+            ek -= (ek - eph.e * ek.sin() - m) / (1.0 - eph.e * ek.cos());
+        }
+        let nu = ((1.0 - eph.e * eph.e).sqrt() * ek.sin()).atan2(ek.cos() - eph.e);
+        let phi = nu + eph.omega_rad;
+        let (s2, c2) = (2.0 * phi).sin_cos();
+        let u = phi + eph.cus_rad * s2 + eph.cuc_rad * c2;
+        let r = a * (1.0 - eph.e * ek.cos()) + eph.crs_m * s2 + eph.crc_m * c2;
+        let i = eph.i0_rad + eph.cis_rad * s2 + eph.cic_rad * c2 + eph.idot_rad_s * tk;
+        let (xp, yp) = (r * u.cos(), r * u.sin());
+        let om =
+            eph.omega0_rad + (eph.omega_dot_rad_s - EARTH_ROTATION_RAD_S) * tk - EARTH_ROTATION_RAD_S * eph.toe.tow_s();
+        Ecef::new(xp * om.cos() - yp * i.cos() * om.sin(), xp * om.sin() + yp * i.cos() * om.cos(), yp * i.sin())
+    }
+
+    /// The trigonometric identities (module docs) against the table as written, over real and varied records and
+    /// the whole fit interval: within the f64 rounding of a 2.66·10⁷ m radius (a few 10⁻⁸ m).
+    #[test]
+    fn identities_match_the_table_as_written() {
+        let mut worst: f64 = 0.0;
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for k in 0..400 {
+            let mut eph = if k % 2 == 0 { crate::test_support::g06_0400() } else { crate::test_support::g06_0600() };
+            eph.e = 0.03 * next();
+            eph.m0_rad = std::f64::consts::PI * (2.0 * next() - 1.0);
+            eph.omega_rad = std::f64::consts::PI * (2.0 * next() - 1.0);
+            eph.omega0_rad = std::f64::consts::PI * (2.0 * next() - 1.0);
+            eph.i0_rad = 0.9 + 0.2 * next();
+            let t = eph.toe.add_s((7200.0 * (2.0 * next() - 1.0)).round());
+            let d = (sat_state(&eph, t).unwrap().pos_m - table_as_written(&eph, t)).norm();
+            worst = worst.max(d);
+        }
+        eprintln!("identities vs table as written: worst {worst:.3e} m");
+        assert!(worst < 5e-8, "worst {worst:e} m");
+    }
+
+    /// The Taylor sin/cos of Kepler's steps against the library, within 2 ulps over the range they serve.
+    #[test]
+    fn step_sin_cos_is_within_ulps_of_libm() {
+        for k in 0..=50_000 {
+            let theta = STEP_TAYLOR_RAD * (k as f64 / 50_000.0) * if k % 2 == 0 { 1.0 } else { -1.0 } * 0.999_999;
+            let (s, c) = step_sin_cos(theta);
+            let (s0, c0) = theta.sin_cos();
+            assert!((s - s0).abs() <= 2.0 * f64::EPSILON * s0.abs().max(f64::MIN_POSITIVE), "sin({theta:e})");
+            assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos({theta:e})");
+        }
+        assert_eq!(step_sin_cos(0.5), 0.5f64.sin_cos());
     }
 
     #[test]

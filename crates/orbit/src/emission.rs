@@ -72,9 +72,9 @@ impl EphemerisStore {
     /// The state of `sat` at the emission of a signal received at `t_rx` with pseudorange `pseudorange_m`
     /// (record selected at `t_rx`; see the module docs). Allocation-free.
     pub fn emission_state(&self, sat: SatId, t_rx: GpsTime, pseudorange_m: f64) -> Result<Emission<'_>, OrbitError> {
-        let eph = self.select(sat, t_rx)?;
+        let (eph, c) = self.select_with_constants(sat, t_rx)?;
         let time = emission_time(eph, t_rx, pseudorange_m)?;
-        Ok(Emission { state: broadcast::sat_state(eph, time)?, time, ephemeris: eph })
+        Ok(Emission { state: broadcast::sat_state_validated(eph, c, time)?, time, ephemeris: eph })
     }
 }
 

@@ -26,10 +26,16 @@
 //! differences). Results bit-identical.
 //!
 //! `fill` runs in two passes (loop fission): Kepler's equation of every satellite, then every state
-//! ([`broadcast`]'s `state_from_kepler`, the rest of IS-GPS-200 Table 20-IV: four sin_cos and an atan2) and
-//! acceleration, so that the CPU overlaps the satellites' independent libm chains. Same operations, same bits;
-//! 19.1 k → 19.4 k instructions per epoch (callgrind, UPC L1+L2 Standard), less wall time (see
-//! [`crate::spp`]'s module docs for the engine epoch).
+//! ([`broadcast`]'s `state_from_kepler`, the rest of IS-GPS-200 Table 20-IV) and acceleration, so that the CPU
+//! overlaps the satellites' independent libm chains. Same operations, same bits; 19.1 k → 19.4 k instructions
+//! per epoch (callgrind, UPC L1+L2 Standard), less wall time (see [`crate::spp`]'s module docs for the engine
+//! epoch).
+//!
+//! Two library sin/cos per satellite instead of seven and an atan2 ([`broadcast`]'s module docs: Kepler's
+//! iterates, ν, 2Φ, u and i by exact identities, sin/cos of ω and i₀ kept per record by the store):
+//! 19.4 k → 13.7 k instructions per epoch (callgrind, UPC L1+L2 Standard, 3600 epochs). Not bit-identical
+//! (a few ulps of the unit circle, ≤ 4·10⁻⁸ m against the table as written); the UPC `.pos` of `rtkwave solve`
+//! (L1, L1+L2, Standard and WAV) are identical but for one ratio printed 203.1 instead of 203.2.
 
 use crate::emission::{check_pseudorange, emission_time_with, Emission};
 use crate::{broadcast, EphemerisStore, OrbitError};
@@ -100,8 +106,8 @@ impl CachedSat {
 pub struct EpochStates {
     t_select: GpsTime,
     entries: Vec<CachedSat>,
-    /// Kepler solution of each entry, between the two passes of [`EpochStates::fill`].
-    kepler: Vec<broadcast::KeplerState>,
+    /// Kepler solution and record constants of each entry, between the two passes of [`EpochStates::fill`].
+    kepler: Vec<(broadcast::KeplerState, broadcast::RecordConstants)>,
     /// GPS PRN → position in `entries` ([`NOT_CACHED`] when absent): an O(1) [`EpochStates::get`], which the
     /// double differences call four times per satellite (a binary search cost ≈ 80 instructions each).
     index: [u16; 256],
@@ -146,15 +152,15 @@ impl EpochStates {
             else {
                 continue;
             };
-            let Ok(eph) = store.select(obs.sat, epoch.time) else { continue };
+            let Ok((eph, c)) = store.select_with_constants(obs.sat, epoch.time) else { continue };
             let t_ref = epoch.time.add_s(-p_m / SPEED_OF_LIGHT_M_S);
             // The store's records were validated when it was built.
-            let Ok(k) = broadcast::kepler_validated(eph, t_ref) else { continue };
+            let Ok(k) = broadcast::kepler_validated(eph, c, t_ref) else { continue };
             let slot = &mut self.index[obs.sat.prn as usize];
             if *slot == NOT_CACHED && self.entries.len() < NOT_CACHED as usize {
                 *slot = self.entries.len() as u16;
             }
-            self.kepler.push(k);
+            self.kepler.push((k, *c));
             let state = SatState {
                 sat: obs.sat,
                 pos_m: Ecef::zeros(),
@@ -164,8 +170,8 @@ impl EpochStates {
             };
             self.entries.push(CachedSat { t_ref, state, accel_m_s2: Ecef::zeros(), ephemeris: *eph });
         }
-        for (e, k) in self.entries.iter_mut().zip(&self.kepler) {
-            e.state = broadcast::state_from_kepler(&e.ephemeris, e.t_ref, k);
+        for (e, (k, c)) in self.entries.iter_mut().zip(&self.kepler) {
+            e.state = broadcast::state_from_kepler(&e.ephemeris, c, e.t_ref, k);
             e.accel_m_s2 = ecef_acceleration_m_s2(&e.state.pos_m, &e.state.vel_m_s);
         }
     }

@@ -18,6 +18,20 @@ use std::f64::consts::PI;
 ///
 /// Returns 0 for a satellite at or below the horizon.
 pub fn klobuchar_delay_s(p: &KlobucharParams, t: GpsTime, lat_rad: f64, lon_rad: f64, az_rad: f64, el_rad: f64) -> f64 {
+    klobuchar_delay_sin_cos_s(p, t, lat_rad, lon_rad, az_rad.sin_cos(), el_rad)
+}
+
+/// [`klobuchar_delay_s`] with the azimuth given by its sine and cosine `(sin A, cos A)` (the only way the model
+/// uses it), e.g. the east and north components of a horizontal unit line of sight, which saves the caller an
+/// arctangent's inverse.
+pub fn klobuchar_delay_sin_cos_s(
+    p: &KlobucharParams,
+    t: GpsTime,
+    lat_rad: f64,
+    lon_rad: f64,
+    (sin_az, cos_az): (f64, f64),
+    el_rad: f64,
+) -> f64 {
     if el_rad.is_nan() || el_rad <= 0.0 {
         return 0.0;
     }
@@ -25,11 +39,10 @@ pub fn klobuchar_delay_s(p: &KlobucharParams, t: GpsTime, lat_rad: f64, lon_rad:
     let phi_u = lat_rad / PI;
     let lam_u = lon_rad / PI;
     let psi = 0.0137 / (e + 0.11) - 0.022;
-    let (sin_az, cos_az) = az_rad.sin_cos();
     let phi_i = (phi_u + psi * cos_az).clamp(-0.416, 0.416);
     let lam_i = lam_u + psi * sin_az / (phi_i * PI).cos();
     let phi_m = phi_i + 0.064 * ((lam_i - 1.617) * PI).cos();
-    let tt = (4.32e4 * lam_i + t.tow_s()).rem_euclid(86_400.0);
+    let tt = rem_day(4.32e4 * lam_i + t.tow_s());
     let f = 1.0 + 16.0 * (0.53 - e).powi(3);
     let poly = |c: &[f64; 4]| c[0] + phi_m * (c[1] + phi_m * (c[2] + phi_m * c[3]));
     let amp = poly(&p.alpha).max(0.0);
@@ -53,6 +66,27 @@ pub fn klobuchar_delay_l1_m(
     el_rad: f64,
 ) -> f64 {
     SPEED_OF_LIGHT_M_S * klobuchar_delay_s(p, t, lat_rad, lon_rad, az_rad, el_rad)
+}
+
+/// `x.rem_euclid(86 400)` without the library's `fmod`: x − 86 400·k with k = ⌊x / 86 400⌋ (corrected by one
+/// when the rounded quotient reached the next integer). Both are one rounding of the same exact value
+/// x − 86 400·k (86 400·k is an exact integer; `rem_euclid` is the exact `fmod`, plus 86 400 for x < 0), so the
+/// result is the same (but for the sign of a zero result).
+#[inline]
+fn rem_day(x: f64) -> f64 {
+    const DAY_S: f64 = 86_400.0;
+    if x.is_nan() || x.abs() >= 1e12 {
+        return x.rem_euclid(DAY_S);
+    }
+    let k = (x / DAY_S).floor();
+    let r = x - DAY_S * k;
+    // The rounded quotient is never below the true one's floor, and above it by one at most (just under an
+    // integer): then the result is negative and k − 1 is right.
+    if r < 0.0 {
+        x - DAY_S * (k - 1.0)
+    } else {
+        r
+    }
 }
 
 #[cfg(test)]
@@ -83,6 +117,33 @@ mod tests {
             assert!((got - want).abs() < 1e-8, "lat {lat} lon {lon} az {az} el {el}: {got} vs {want}");
         }
         assert_eq!(klobuchar_delay_s(&p, t1, 0.5, 0.5, 0.0, -0.1), 0.0);
+    }
+
+    /// The day remainder against the library's, bit for bit, over GNSS-like and adversarial arguments.
+    #[test]
+    fn rem_day_is_rem_euclid() {
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let day = 86_400.0f64;
+        for _ in 0..200_000 {
+            let r = next();
+            let v = match r % 4 {
+                0 => (r >> 11) as f64 / (1u64 << 53) as f64 * 800_000.0 - 100_000.0,
+                1 => ((r >> 40) % 20) as f64 * day - 20.0 * day / 2.0,
+                2 => ((r >> 40) % 20) as f64 * day - 10.0 * day + ((r % 1000) as f64 - 500.0) * 1e-12,
+                _ => {
+                    let base = ((r >> 40) % 20) as f64 * day - 10.0 * day;
+                    f64::from_bits(base.to_bits().wrapping_add(r % 9).wrapping_sub(4))
+                }
+            };
+            let (a, b) = (rem_day(v), v.rem_euclid(day));
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{v:e}: {a:e} vs {b:e}");
+        }
     }
 
     #[test]

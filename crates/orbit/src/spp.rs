@@ -46,6 +46,12 @@
 //! bits (unit test; the UPC `.pos`/`.json` of `rtkwave solve`, Standard and WAV, are byte-identical with the
 //! engine so configured). The default stays on, so `rtkwave spp` is unchanged.
 //!
+//! The atmosphere pass takes sin/cos of the azimuth and sin of the elevation from the local line of sight
+//! (e/h, n/h, u/|enu|) instead of evaluating them from the angles (Klobuchar through
+//! [`iono::klobuchar_delay_sin_cos_s`], whose day remainder no longer calls `fmod`): 20.3 k → 18.2 k
+//! instructions per epoch for the engine's `solve_with_states` (callgrind, UPC L1+L2 Standard, with the orbit
+//! changes of [`crate::broadcast`]); values to a few ulps, the UPC `.pos` as in [`crate::epoch_states`].
+//!
 //! Whole engine epoch (`epoch` bench, per-epoch median, best of 3 sessions, UPC, busy 2-core machine), before
 //! → this module's, `EpochStates::fill`'s and the double differences' fission → also `post_fit: false` in the
 //! engine: Standard L1+L2 25.6 → 22.9 → 22.4 µs, Standard L1 17.4 → 15.2 → 14.7 µs, WAV L1 26.3 → 23.9 →
@@ -235,6 +241,9 @@ struct Candidate {
     /// Azimuth, elevation (rad), Klobuchar and Saastamoinen delays (m) and weight (1/m²) at the last evaluation.
     azimuth_rad: f64,
     elevation_rad: f64,
+    /// sin and cos of the azimuth and sin of the elevation at the last evaluation, from the local line of sight.
+    sin_cos_az: (f64, f64),
+    sin_el: f64,
     iono_m: f64,
     tropo_m: f64,
     weight: f64,
@@ -250,6 +259,8 @@ impl Candidate {
         below_mask: false,
         azimuth_rad: 0.0,
         elevation_rad: 0.0,
+        sin_cos_az: (0.0, 1.0),
+        sin_el: 0.0,
         iono_m: 0.0,
         tropo_m: 0.0,
         weight: 1.0,
@@ -495,7 +506,8 @@ impl SppSolver {
             // each pass a set of independent libm chains, overlapped across satellites (same arithmetic).
             for (c, &(range, sat_rot)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
                 if valid(range) {
-                    (c.azimuth_rad, c.elevation_rad) = azimuth_elevation_in(enu_rot, &(sat_rot - rx));
+                    let a = azimuth_elevation_in(enu_rot, &(sat_rot - rx));
+                    (c.azimuth_rad, c.elevation_rad, c.sin_cos_az, c.sin_el) = a;
                     c.below_mask = c.elevation_rad < cfg.elevation_mask_rad;
                 }
             }
@@ -503,8 +515,9 @@ impl SppSolver {
                 if valid(range) {
                     c.iono_m = match klob {
                         Some(k) if !c.below_mask => {
-                            let (az, el) = (c.azimuth_rad, c.elevation_rad);
-                            c.iono_scale * iono::klobuchar_delay_l1_m(k, t, geo.lat_rad, geo.lon_rad, az, el)
+                            let (lat, lon, el) = (geo.lat_rad, geo.lon_rad, c.elevation_rad);
+                            let delay_s = iono::klobuchar_delay_sin_cos_s(k, t, lat, lon, c.sin_cos_az, el);
+                            c.iono_scale * (SPEED_OF_LIGHT_M_S * delay_s)
                         }
                         _ => 0.0,
                     };
@@ -512,8 +525,7 @@ impl SppSolver {
             }
             for (c, &(range, _)) in self.candidates[..n_cand].iter_mut().zip(&self.ranges[..n_cand]) {
                 if valid(range) {
-                    let el = c.elevation_rad;
-                    let s = el.sin();
+                    let (el, s) = (c.elevation_rad, c.sin_el);
                     c.tropo_m = if cfg.troposphere && !c.below_mask { site.delay_from_sin_m(el, s) } else { 0.0 };
                     let var = cfg.sigma_a_m * cfg.sigma_a_m + cfg.sigma_b_m * cfg.sigma_b_m / (s * s);
                     c.weight = 1.0 / (var * c.sigma_scale * c.sigma_scale);
@@ -563,15 +575,20 @@ impl SppSolver {
 
 /// Azimuth (from north, clockwise, in [0, 2π)) and elevation, rad, of the line of sight `los` (ECEF, any
 /// length) in the local frame `enu_rot` (`coords::ecef_to_enu_rotation` at the receiver): the arithmetic of
-/// `rtkwave_core::coords::azimuth_elevation` with the frame computed once.
-fn azimuth_elevation_in(enu_rot: &nalgebra::Matrix3<f64>, los: &Ecef) -> (f64, f64) {
+/// `rtkwave_core::coords::azimuth_elevation` with the frame computed once. Also (sin A, cos A) = (e, n)/h and
+/// sin E = u/|enu| of the local components (e, n, u), h = √(e² + n²): the values of sin/cos of the returned
+/// angles to a few ulps, without evaluating them ((0, 1) for the azimuth straight overhead, as atan2(0, 0) = 0).
+fn azimuth_elevation_in(enu_rot: &nalgebra::Matrix3<f64>, los: &Ecef) -> (f64, f64, (f64, f64), f64) {
     let enu = enu_rot * los;
-    let horiz = (enu.x * enu.x + enu.y * enu.y).sqrt();
+    let h2 = enu.x * enu.x + enu.y * enu.y;
+    let horiz = h2.sqrt();
     let mut az = enu.x.atan2(enu.y);
     if az < 0.0 {
         az += 2.0 * std::f64::consts::PI;
     }
-    (az, enu.z.atan2(horiz))
+    let sin_cos_az = if horiz > 0.0 { (enu.x / horiz, enu.y / horiz) } else { (0.0, 1.0) };
+    let sin_el = enu.z / (h2 + enu.z * enu.z).sqrt();
+    (az, enu.z.atan2(horiz), sin_cos_az, sin_el)
 }
 
 /// Error of a solution against a known position, in the local frame of the truth: (east, north, up), m.

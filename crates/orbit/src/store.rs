@@ -15,6 +15,7 @@
 //! the rule to the t_oe window that can qualify (a binary search), with the full scan's result (tested): 440
 //! → 115 instructions per call on a day's brdc file.
 
+use crate::broadcast::RecordConstants;
 use crate::{broadcast, OrbitError};
 use rtkwave_core::{GpsEphemeris, GpsTime, SatId, SatState};
 
@@ -60,6 +61,8 @@ fn index_of(sat: SatId) -> usize {
 #[derive(Debug, Clone)]
 pub struct EphemerisStore {
     records: Vec<GpsEphemeris>,
+    /// The [`RecordConstants`] of each record (sin/cos of ω and i₀, A, n, …: evaluated once, not per call).
+    constants: Vec<RecordConstants>,
     slots: Vec<Slot>,
     /// `index_of(sat)` → position in `slots` ([`NO_SLOT`] when none): O(1) instead of a binary search.
     slot_index: Vec<u32>,
@@ -113,7 +116,8 @@ impl EphemerisStore {
                 slot.max_limit_s = if limit.is_nan() { f64::NAN } else { slot.max_limit_s.max(limit) };
             }
         }
-        EphemerisStore { records, slots, slot_index, policy, dropped_invalid, dropped_duplicate }
+        let constants = records.iter().map(RecordConstants::new).collect();
+        EphemerisStore { records, constants, slots, slot_index, policy, dropped_invalid, dropped_duplicate }
     }
 
     /// The selection policy in force.
@@ -166,13 +170,28 @@ impl EphemerisStore {
     /// is applied to it in the same order as to the whole slice, so the choice (ties included) is the full
     /// scan's. When no record qualifies the full scan runs, for the error's details.
     pub fn select(&self, sat: SatId, t: GpsTime) -> Result<&GpsEphemeris, OrbitError> {
+        self.select_index(sat, t).map(|i| &self.records[i])
+    }
+
+    /// [`Self::select`] with the record's [`RecordConstants`] (what [`broadcast::sat_state`] would compute
+    /// from it, kept by the store).
+    pub fn select_with_constants(
+        &self,
+        sat: SatId,
+        t: GpsTime,
+    ) -> Result<(&GpsEphemeris, &RecordConstants), OrbitError> {
+        self.select_index(sat, t).map(|i| (&self.records[i], &self.constants[i]))
+    }
+
+    /// [`Self::select`] as an index in `records`.
+    fn select_index(&self, sat: SatId, t: GpsTime) -> Result<usize, OrbitError> {
         let Some(slot) = self.slot(sat) else { return Err(OrbitError::NoEphemeris { sat, time: t }) };
         let recs = &self.records[slot.start..slot.end];
         let max = slot.max_limit_s;
         if !max.is_nan() {
             let lo = recs.partition_point(|e| broadcast::seconds_between(t, e.toe) > max);
-            let mut best: Option<(&GpsEphemeris, (bool, f64))> = None;
-            for eph in &recs[lo..] {
+            let mut best: Option<(usize, (bool, f64))> = None;
+            for (i, eph) in recs.iter().enumerate().skip(lo) {
                 let dt = broadcast::seconds_between(t, eph.toe);
                 if dt < -max {
                     break;
@@ -185,27 +204,23 @@ impl EphemerisStore {
                 }
                 let key = (!iod_consistent(eph), dt.abs());
                 if !matches!(best, Some((_, k)) if k <= key) {
-                    best = Some((eph, key));
+                    best = Some((i, key));
                 }
             }
-            if let Some((eph, _)) = best {
-                return Ok(eph);
+            if let Some((i, _)) = best {
+                return Ok(slot.start + i);
             }
         }
-        self.select_scan(sat, t, recs)
+        self.select_scan(sat, t, recs).map(|i| slot.start + i)
     }
 
-    /// [`Self::select`] by a scan of all of the satellite's records (`recs`, non-empty), with the error details.
-    fn select_scan<'a>(
-        &self,
-        sat: SatId,
-        t: GpsTime,
-        recs: &'a [GpsEphemeris],
-    ) -> Result<&'a GpsEphemeris, OrbitError> {
+    /// [`Self::select`] by a scan of all of the satellite's records (`recs`, non-empty), with the error details;
+    /// the index in `recs`.
+    fn select_scan(&self, sat: SatId, t: GpsTime, recs: &[GpsEphemeris]) -> Result<usize, OrbitError> {
         // Key: (inconsistent IOD, |t − toe|); smaller is better; strict comparison keeps the earlier toe on ties.
-        let mut best: Option<(&GpsEphemeris, (bool, f64))> = None;
+        let mut best: Option<(usize, (bool, f64))> = None;
         let mut nearest_healthy: Option<(f64, f64)> = None;
-        for eph in recs {
+        for (i, eph) in recs.iter().enumerate() {
             if eph.health != 0 && !self.policy.allow_unhealthy {
                 continue;
             }
@@ -219,11 +234,11 @@ impl EphemerisStore {
             }
             let key = (!iod_consistent(eph), dt.abs());
             if !matches!(best, Some((_, k)) if k <= key) {
-                best = Some((eph, key));
+                best = Some((i, key));
             }
         }
         match best {
-            Some((eph, _)) => Ok(eph),
+            Some((i, _)) => Ok(i),
             None => Err(OrbitError::NoUsableEphemeris {
                 sat,
                 time: t,
@@ -236,7 +251,8 @@ impl EphemerisStore {
 
     /// The state of `sat` at GPS time `t` from the selected record ([`broadcast::sat_state`]).
     pub fn sat_state(&self, sat: SatId, t: GpsTime) -> Result<SatState, OrbitError> {
-        broadcast::sat_state(self.select(sat, t)?, t)
+        let (eph, c) = self.select_with_constants(sat, t)?;
+        broadcast::sat_state_validated(eph, c, t)
     }
 }
 
@@ -277,7 +293,7 @@ mod tests {
             assert_eq!(recs.len(), 11);
             for i in 0..(40 * 3600 / 37) {
                 let t = at(0.0).add_s(-3.0 * 3600.0 + 37.0 * i as f64);
-                match (store.select(base.sat, t), store.select_scan(base.sat, t, recs)) {
+                match (store.select(base.sat, t), store.select_scan(base.sat, t, recs).map(|i| &recs[i])) {
                     (Ok(a), Ok(b)) => assert!(std::ptr::eq(a, b), "{t}: toe {} vs {}", a.toe, b.toe),
                     (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
                     (a, b) => panic!("{t}: {a:?} vs {b:?}"),
