@@ -101,7 +101,7 @@ pub struct Differencer {
     /// Index in the receiver's `ObsEpoch::sats` of each geometry entry.
     base_obs: Vec<usize>,
     rover_obs: Vec<usize>,
-    /// sin(max(e, 10⁻³)) of each geometry entry for the noise model, NaN until first needed.
+    /// sin(max(e, 10⁻³)) of each geometry entry for the noise model ([`noise_sin_of`]).
     base_sin_el: Vec<f64>,
     rover_sin_el: Vec<f64>,
     /// The base's frame of the previous epoch (a static base keeps its position).
@@ -113,6 +113,8 @@ pub struct Differencer {
     members: Vec<Member>,
     /// Per satellite of the signal being formed: its index in `members`.
     sat_members: Vec<usize>,
+    /// Per satellite of the signal being formed: the single-difference model ρ − c·δt^s rover − base, m.
+    sd_model: Vec<f64>,
     /// The code SDs of the signal being formed (they follow its phase SDs).
     code_sds: Vec<SdObs>,
     candidates: Vec<Candidate>,
@@ -155,6 +157,7 @@ impl Differencer {
             base_scan: SatScan::new(n),
             members: Vec::with_capacity(64 * n),
             sat_members: Vec::with_capacity(64),
+            sd_model: Vec::with_capacity(64),
             code_sds: Vec::with_capacity(64),
             candidates: Vec::with_capacity(64),
             prev_used: Vec::with_capacity(64 * n),
@@ -384,18 +387,19 @@ impl Differencer {
         let sd0 = out.sds.len();
         let mut ref_member = None;
         self.sat_members.clear();
+        self.sd_model.clear();
         self.code_sds.clear();
         // SatStatus and SDs in satellite order, phase and code from one pass over the members (the code SDs wait
-        // in `code_sds`: all phase SDs of the signal come first). sin(e) per receiver and satellite is computed
-        // once for every signal and kind (`sin_el`).
+        // in `code_sds`: all phase SDs of the signal come first). sin(e) per receiver and satellite comes with
+        // the geometry (`noise_sin_of`); the SD model is kept for the DDs (`sd_model`).
         for (mi, m) in self.members.iter().enumerate() {
             if m.signal != k || !m.in_mask {
                 continue;
             }
             let rg = &self.rover_geo[m.rover_geo];
             let bg = &self.base_geo[m.base_geo];
-            let s_rover = sin_el(&mut self.rover_sin_el[m.rover_geo], rg.elevation_rad);
-            let s_base = sin_el(&mut self.base_sin_el[m.base_geo], bg.elevation_rad);
+            let s_rover = self.rover_sin_el[m.rover_geo];
+            let s_base = self.base_sin_el[m.base_geo];
             let computed = rg.model_m() - bg.model_m();
             let var = |noise: &crate::NoiseModel, snr_c: Option<f64>, s: f64, cn0: f64| {
                 let mut v = noise.variance_from_sin_m2(s);
@@ -444,6 +448,7 @@ impl Differencer {
             self.cur_used.push((m.sat, k));
             self.used_generation[used_key(m.sat, k, n_signals)] = self.generation;
             self.sat_members.push(mi);
+            self.sd_model.push(computed);
         }
         out.sds.extend_from_slice(&self.code_sds);
         let Some(rm) = ref_member else { return };
@@ -451,6 +456,7 @@ impl Differencer {
         let ref_idx = out.sats[sat0..].iter().position(|s| s.is_reference).map_or(sat0, |p| sat0 + p);
         let rr = &self.rover_geo[rm.rover_geo];
         let br = &self.base_geo[rm.base_geo];
+        let ref_model = rr.model_m() - br.model_m();
         let e_ref = rr.los;
         let el_ref = rr.elevation_rad;
         let ref_flags = rm.rover_flags | rm.base_flags;
@@ -466,8 +472,7 @@ impl Differencer {
                 let sd = out.sds[block + q];
                 let m = &self.members[self.sat_members[q]];
                 let rg = &self.rover_geo[m.rover_geo];
-                let bg = &self.base_geo[m.base_geo];
-                let computed_m = (rg.model_m() - bg.model_m()) - (rr.model_m() - br.model_m());
+                let computed_m = self.sd_model[q] - ref_model;
                 let d = e_ref - rg.los;
                 out.obs.push(DdObs {
                     pair: PairId { reference, sat: st.sat, freq },
@@ -577,18 +582,21 @@ fn same_position(a: &Ecef, b: &Ecef) -> bool {
     a.iter().zip(b.iter()).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// sin(max(e, 10⁻³)) as [`crate::NoiseModel::variance_m2`] computes it, cached in `slot` (NaN: not yet).
+/// sin(max(e, 10⁻³)), the sine of [`crate::NoiseModel::variance_m2`] ([`crate::config::noise_sin`]), of a
+/// geometry: its `sin_elevation` (the up component of the line of sight, of which the elevation is the asin:
+/// the same value to an ulp) above 10⁻³ rad, sin(10⁻³) below.
 #[inline]
-fn sin_el(slot: &mut f64, elevation_rad: f64) -> f64 {
-    if slot.is_nan() {
-        *slot = crate::config::noise_sin(elevation_rad);
+fn noise_sin_of(g: &SatGeometry) -> f64 {
+    if g.elevation_rad >= 1e-3 {
+        g.sin_elevation
+    } else {
+        crate::config::noise_sin(g.elevation_rad)
     }
-    *slot
 }
 
 /// Geometry of every satellite of `epoch` with a configured constellation, a code and a source state
 /// (ephemeris record chosen at `t_select`, common to both receivers); with each, its index in `epoch.sats` and
-/// an empty (NaN) sin(e) slot.
+/// the sine of its noise model ([`noise_sin_of`]).
 fn fill_geometry<S: SatelliteSource + ?Sized>(
     config: &DdConfig,
     frame: &ReceiverFrame,
@@ -625,7 +633,7 @@ fn fill_geometry<S: SatelliteSource + ?Sized>(
         }
     });
     obs_index.truncate(w);
-    sin_el.resize(w, f64::NAN);
+    sin_el.extend(out.iter().map(noise_sin_of));
 }
 
 /// R = D Q_SD Dᵀ per group (module docs), zero between groups. Groups come in pairs (phase, code) per

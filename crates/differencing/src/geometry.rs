@@ -54,6 +54,8 @@ pub struct SatGeometry {
     pub los: Vector3<f64>,
     /// Elevation at the receiver, rad.
     pub elevation_rad: f64,
+    /// sin of the elevation: the up component of the unit line of sight (of which `elevation_rad` is the asin).
+    pub sin_elevation: f64,
     /// Azimuth at the receiver (from north, clockwise), rad.
     pub azimuth_rad: f64,
     /// The pseudorange used for the emission time, m.
@@ -141,7 +143,8 @@ impl ReceiverFrame {
         let los = (g.sat_pos_m - self.pos_m) / range;
         let enu = self.enu * los;
         g.los = los;
-        g.elevation_rad = enu.z.clamp(-1.0, 1.0).asin();
+        g.sin_elevation = enu.z.clamp(-1.0, 1.0);
+        g.elevation_rad = g.sin_elevation.asin();
         let mut azimuth_rad = if with_azimuth { enu.x.atan2(enu.y) } else { f64::NAN };
         if azimuth_rad < 0.0 {
             azimuth_rad += std::f64::consts::TAU;
@@ -192,9 +195,7 @@ pub fn emitted<S: SatelliteSource + ?Sized>(
         return None;
     }
     let t0 = t_tag.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
-    let clock0_s = source.clock_selected(sat, t0, t_select)?;
-    let t_tx = t0.add_s(-clock0_s);
-    let st = source.state_selected(sat, t_tx, t_select)?;
+    let (t_tx, st) = source.emission_selected(sat, t0, t_select)?;
     Some(SatGeometry {
         sat,
         t_emission: t_tx,
@@ -203,6 +204,7 @@ pub fn emitted<S: SatelliteSource + ?Sized>(
         range_m: f64::NAN,
         los: Vector3::zeros(),
         elevation_rad: f64::NAN,
+        sin_elevation: f64::NAN,
         azimuth_rad: f64::NAN,
         pseudorange_m,
     })

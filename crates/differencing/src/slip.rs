@@ -132,6 +132,8 @@ struct ChannelState {
 
 #[derive(Debug, Clone, Copy)]
 struct Pending {
+    /// The satellite (its channel is `slot`; kept for `Debug` and the reference test's search).
+    #[cfg_attr(not(test), allow(dead_code))]
     sat: SatId,
     signal: usize,
     slot: usize,

@@ -34,6 +34,15 @@ pub trait SatelliteSource {
     fn clock_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<f64> {
         self.state_selected(sat, t_emission, t_select).map(|s| s.clock_bias_s)
     }
+
+    /// One pass of the emission time from the satellite-clock instant `t_sv` (= t_tag − P/c): the clock at
+    /// `t_sv` ([`SatelliteSource::clock_selected`]), t_tx = t_sv − δt^s, and the state at t_tx
+    /// ([`SatelliteSource::state_selected`]); `(t_tx, state)`. A source that can look the satellite up once for
+    /// both overrides it with the same values.
+    fn emission_selected(&self, sat: SatId, t_sv: GpsTime, t_select: GpsTime) -> Option<(GpsTime, SatState)> {
+        let t_tx = t_sv.add_s(-self.clock_selected(sat, t_sv, t_select)?);
+        Some((t_tx, self.state_selected(sat, t_tx, t_select)?))
+    }
 }
 
 impl<F> SatelliteSource for F
@@ -87,5 +96,21 @@ impl SatelliteSource for CachedEphemerides<'_> {
 
     fn clock_selected(&self, sat: SatId, t_emission: GpsTime, t_select: GpsTime) -> Option<f64> {
         self.states.clock_at(sat, t_emission, t_select).or_else(|| self.store.clock_selected(sat, t_emission, t_select))
+    }
+
+    /// The default's clock and state with one table lookup of the satellite (the same values: each falls back
+    /// to the store as `clock_selected` and `state_selected` do).
+    fn emission_selected(&self, sat: SatId, t_sv: GpsTime, t_select: GpsTime) -> Option<(GpsTime, SatState)> {
+        let entry = if t_select == self.states.t_select() { self.states.get(sat) } else { None };
+        let clock_s = match entry.and_then(|e| e.clock_at(t_sv)) {
+            Some(c) => c,
+            None => self.store.clock_selected(sat, t_sv, t_select)?,
+        };
+        let t_tx = t_sv.add_s(-clock_s);
+        let state = match entry.and_then(|e| e.state_at(t_tx)) {
+            Some(s) => s,
+            None => self.store.state_selected(sat, t_tx, t_select)?,
+        };
+        Some((t_tx, state))
     }
 }
