@@ -232,7 +232,8 @@ impl MeasurementModel {
     }
 
     /// Fills all of R from `cov(a, b)`, evaluated once per pair b ≤ a (lower triangle) and mirrored: the
-    /// m(m+1)/2-call equivalent of calling [`Self::set_r`] for every (a, b).
+    /// m(m+1)/2-call equivalent of calling [`Self::set_r`] for every (a, b). When R is known to be block
+    /// diagonal, [`Self::set_r_block_with`] per block evaluates only the pairs inside the blocks.
     pub fn set_r_with(&mut self, mut cov: impl FnMut(usize, usize) -> f64) {
         let m = self.m;
         let rs = self.r.rows_max();
@@ -250,6 +251,41 @@ impl MeasurementModel {
             }
             self.r_last[b] = last;
         }
+    }
+
+    /// Fills the diagonal block `rows` × `rows` of R from `cov(a, b)` (a, b model rows in `rows`), evaluated
+    /// once per pair b ≤ a and mirrored: [`Self::set_r`] for every pair of the block, without evaluating the
+    /// pairs outside it. The rest of R keeps its values (zero after [`Self::begin`] unless set since), so
+    /// calling this once per block of a block-diagonal R (a DD model: one block per carrier and kind, the
+    /// rows of each block consecutive) gives the R of [`Self::set_r_with`] at a fraction of the calls
+    /// (engine UPC L1+L2 epochs: 4 blocks of ≈ 8 rows, 144 instead of 528 pairs).
+    ///
+    /// Errors if `rows` does not lie within the model's rows.
+    pub fn set_r_block_with(
+        &mut self,
+        rows: core::ops::Range<usize>,
+        mut cov: impl FnMut(usize, usize) -> f64,
+    ) -> Result<()> {
+        let (s, e) = (rows.start, rows.end);
+        if s > e || e > self.m {
+            return Err(KalmanError::DimensionMismatch { what: "R block rows (end)", expected: self.m, got: e });
+        }
+        let rs = self.r.rows_max();
+        let rd = self.r.as_mut_slice();
+        for b in s..e {
+            let mut last = b;
+            for a in b..e {
+                let v = cov(a, b);
+                rd[a + b * rs] = v;
+                rd[b + a * rs] = v;
+                // NaN counts as nonzero, as in `set_r_with`.
+                if v != 0.0 {
+                    last = a;
+                }
+            }
+            self.r_last[b] = self.r_last[b].max(last);
+        }
+        Ok(())
     }
 
     /// Sets the innovation of row i.

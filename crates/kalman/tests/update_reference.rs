@@ -429,6 +429,61 @@ fn set_r_with_equals_set_r() {
     assert_eq!(calls, m * (m + 1) / 2);
 }
 
+/// R filled block by block (`set_r_block_with`, pairs inside the blocks only) is the R of `set_r` /
+/// `set_r_with`, and the update on it is the same bit for bit (same recorded block structure).
+#[test]
+fn set_r_block_with_equals_set_r() {
+    let (sats, freqs) = (8, 2);
+    let Problem { mut kf, st, meas } =
+        problem_with(21, Dynamics::Static, sats, freqs, CovarianceUpdate::Cholesky, true);
+    let r = meas.r().to_owned();
+    let (m, n) = (meas.rows(), meas.cols());
+    let h = meas.h().to_owned();
+    let mut other = kf.measurement_model();
+    // A previous epoch with a dense R, so that `begin` has something to clear.
+    other.begin(n).unwrap();
+    for _ in 0..m {
+        other.push_row(1.0).unwrap();
+    }
+    other.set_r_with(|a, b| 1.0 + (a + b) as f64);
+    other.begin(n).unwrap();
+    for i in 0..m {
+        let row = other.push_row(meas.innovation()[i]).unwrap();
+        for j in 0..n {
+            if h[(i, j)] != 0.0 {
+                other.set_h(row, j, h[(i, j)]).unwrap();
+            }
+        }
+    }
+    let k = sats - 1;
+    let mut calls = 0;
+    for blk in 0..2 * freqs {
+        other
+            .set_r_block_with(blk * k..(blk + 1) * k, |a, b| {
+                calls += 1;
+                assert!(b <= a && a / k == blk && b / k == blk);
+                r[(a, b)]
+            })
+            .unwrap();
+    }
+    assert_eq!(calls, 2 * freqs * k * (k + 1) / 2);
+    assert_eq!(other.r().to_owned(), r);
+    assert!(other.set_r_block_with(0..m + 1, |_, _| 0.0).is_err());
+    let (mut s1, mut s2) = (st.clone(), st.clone());
+    kf.update(&mut s1, &meas).unwrap();
+    kf.update(&mut s2, &other).unwrap();
+    assert_eq!(
+        s1.x().iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        s2.x().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    let (p1, p2) = (s1.covariance(), s2.covariance());
+    for i in 0..n {
+        for j in 0..n {
+            assert_eq!(p1[(i, j)].to_bits(), p2[(i, j)].to_bits(), "P ({i},{j})");
+        }
+    }
+}
+
 #[path = "../benches/problems.rs"]
 mod problems;
 
