@@ -40,7 +40,7 @@ use crate::config::{DdConfig, MaskAt, SignalSpec};
 use crate::epoch::{DdEpoch, DdGroup, DdObs, ReferenceChange, SatStatus, SdObs};
 use crate::geometry::{emitted, estimate_clock_s, ReceiverFrame, SatGeometry};
 use crate::ids::{DdKind, FreqId, PairId};
-use crate::obs_scan::{common_phase_code, Common, RankTables, SatScan};
+use crate::obs_scan::{Common, PairPlan, RankTables, SatScan};
 use crate::reference::{choose_reference, Candidate};
 use crate::slip::{ChannelObs, SlipDetector, SlipFlags};
 use crate::source::SatelliteSource;
@@ -110,6 +110,8 @@ pub struct Differencer {
     ranks: Option<RankTables>,
     rover_scan: SatScan,
     base_scan: SatScan,
+    /// The choice of common observables for the receivers' current signal lists ([`PairPlan`]).
+    plan: PairPlan,
     members: Vec<Member>,
     /// Per satellite of the signal being formed: its index in `members`.
     sat_members: Vec<usize>,
@@ -155,6 +157,7 @@ impl Differencer {
             ranks: RankTables::new(&config.signals),
             rover_scan: SatScan::new(n),
             base_scan: SatScan::new(n),
+            plan: PairPlan::new(n),
             members: Vec::with_capacity(64 * n),
             sat_members: Vec::with_capacity(64),
             sd_model: Vec::with_capacity(64),
@@ -257,8 +260,11 @@ impl Differencer {
             // The geometry lists were built from the epochs' own satellite entries.
             let (ro, bo) = (&rover.epoch.sats[self.rover_obs[i]], &base.epoch.sats[self.base_obs[j]]);
             if let Some(t) = &self.ranks {
-                self.rover_scan.fill(t, ro);
-                self.base_scan.fill(t, bo);
+                if !self.plan.matches(ro, bo) {
+                    self.rover_scan.fill(t, ro);
+                    self.base_scan.fill(t, bo);
+                    self.plan.rebuild((&self.rover_scan, ro), (&self.base_scan, bo));
+                }
             }
             for (k, spec) in self.config.signals.iter().enumerate() {
                 if spec.freq.constellation != rs.constellation {
@@ -266,7 +272,7 @@ impl Differencer {
                 }
                 let band = spec.freq.band;
                 let found = match &self.ranks {
-                    Some(t) => common_phase_code(t, k, band, (&self.rover_scan, ro), (&self.base_scan, bo)),
+                    Some(t) => self.plan.common(t, k, band, ro, bo),
                     None => common_by_lookups(ro, bo, spec),
                 };
                 let Some(c) = found else { continue };

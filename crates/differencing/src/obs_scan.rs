@@ -219,6 +219,161 @@ pub fn common_phase_code<'o>(
     })
 }
 
+/// One phase rank observed at both receivers: the indices of its first occurrences, and of the Doppler and
+/// C/N0 at its attribute ([`NO_INDEX`] when absent).
+#[derive(Debug, Clone, Copy)]
+struct PhaseCandidate {
+    rank: u8,
+    rover: u32,
+    base: u32,
+    rover_doppler: u32,
+    base_doppler: u32,
+    rover_cn0: u32,
+    base_cn0: u32,
+}
+
+/// One code rank observed at both receivers: the indices of its first occurrences.
+#[derive(Debug, Clone, Copy)]
+struct CodeCandidate {
+    rank: u8,
+    rover: u32,
+    base: u32,
+}
+
+/// No such observable in the list.
+const NO_INDEX: u32 = u32::MAX;
+
+/// The candidates of one configured signal, in priority order.
+#[derive(Debug, Clone, Default)]
+struct SignalPlan {
+    phase: Vec<PhaseCandidate>,
+    code: Vec<CodeCandidate>,
+}
+
+/// [`common_phase_code`] for a pair of signal **lists** rather than of satellites: the codes a receiver reports,
+/// in order, are the same for every satellite of a constellation epoch after epoch (RINEX 2 declares them once
+/// per file, RINEX 3 once per system), and the choice of [`common_phase_code`] depends on a satellite only
+/// through which of those values are usable. The plan of a (rover list, base list) pair, made from one
+/// satellite's [`SatScan`]s, holds per signal the ranks observed at both receivers in priority order with the
+/// indices of their first occurrences; for every satellite whose two lists are the same codes in the same order
+/// ([`PairPlan::matches`]) the choice is then the first candidate whose two values are usable: the lowest rank
+/// usable at both, exactly [`common_phase_code`]'s (test `plan_choice_is_the_scan_choice`). Two scans and a
+/// rank search per satellite become a comparison of the code lists and a check of one or two values.
+#[derive(Debug, Clone)]
+pub struct PairPlan {
+    /// The constellation and the two code lists the plan was made for (`None`: no plan yet).
+    constellation: Option<rtkwave_core::Constellation>,
+    rover_codes: Vec<ObsCode>,
+    base_codes: Vec<ObsCode>,
+    signals: Vec<SignalPlan>,
+}
+
+impl PairPlan {
+    /// An empty plan for `n_signals` signals (room for the usual lists, so that re-planning does not allocate).
+    pub fn new(n_signals: usize) -> Self {
+        let signal = SignalPlan { phase: Vec::with_capacity(MAX_RANKS), code: Vec::with_capacity(MAX_RANKS) };
+        PairPlan {
+            constellation: None,
+            rover_codes: Vec::with_capacity(64),
+            base_codes: Vec::with_capacity(64),
+            signals: vec![signal; n_signals],
+        }
+    }
+
+    /// Whether the plan was made for the lists of `rover` and `base` (same constellation, same codes in the same
+    /// order).
+    #[inline]
+    pub fn matches(&self, rover: &SatObs, base: &SatObs) -> bool {
+        self.constellation == Some(rover.sat.constellation)
+            && rover.sat.constellation == base.sat.constellation
+            && same_codes(&self.rover_codes, rover)
+            && same_codes(&self.base_codes, base)
+    }
+
+    /// Makes the plan of the lists of `rover` and `base` from their scans (`rover_scan` and `base_scan`, filled by
+    /// [`SatScan::fill`] from these very satellites). Both satellites must be of one constellation.
+    pub fn rebuild(&mut self, rover: (&SatScan, &SatObs), base: (&SatScan, &SatObs)) {
+        let ((rsc, ro), (bsc, bo)) = (rover, base);
+        self.constellation = (ro.sat.constellation == bo.sat.constellation).then_some(ro.sat.constellation);
+        self.rover_codes.clear();
+        self.rover_codes.extend(ro.signals.iter().map(|(c, _)| *c));
+        self.base_codes.clear();
+        self.base_codes.extend(bo.signals.iter().map(|(c, _)| *c));
+        let index = |r: &Ranked, rank: u32| if r.seen & (1 << rank) != 0 { r.index[rank as usize] } else { NO_INDEX };
+        for (k, plan) in self.signals.iter_mut().enumerate() {
+            plan.phase.clear();
+            plan.code.clear();
+            let (rs, bs) = (&rsc.signals[k], &bsc.signals[k]);
+            let mut both = rs.phase.seen & bs.phase.seen;
+            while both != 0 {
+                let r = both.trailing_zeros();
+                both &= both - 1;
+                plan.phase.push(PhaseCandidate {
+                    rank: r as u8,
+                    rover: rs.phase.index[r as usize],
+                    base: bs.phase.index[r as usize],
+                    rover_doppler: index(&rs.doppler, r),
+                    base_doppler: index(&bs.doppler, r),
+                    rover_cn0: index(&rs.cn0, r),
+                    base_cn0: index(&bs.cn0, r),
+                });
+            }
+            let mut both = rs.code.seen & bs.code.seen;
+            while both != 0 {
+                let r = both.trailing_zeros();
+                both &= both - 1;
+                plan.code.push(CodeCandidate {
+                    rank: r as u8,
+                    rover: rs.code.index[r as usize],
+                    base: bs.code.index[r as usize],
+                });
+            }
+        }
+    }
+
+    /// [`common_phase_code`] of signal `k` for two satellites whose lists the plan [`PairPlan::matches`].
+    #[inline]
+    pub fn common<'o>(
+        &self,
+        tables: &RankTables,
+        k: usize,
+        band: u8,
+        rover: &'o SatObs,
+        base: &'o SatObs,
+    ) -> Option<Common<'o>> {
+        let plan = &self.signals[k];
+        let usable = |o: &SatObs, i: u32| {
+            let v = o.signals[i as usize].1.value;
+            v.is_finite() && v != 0.0
+        };
+        let p = plan.phase.iter().find(|c| usable(rover, c.rover) && usable(base, c.base))?;
+        let c = plan.code.iter().find(|c| usable(rover, c.rover) && usable(base, c.base))?;
+        let optional = |o: &SatObs, i: u32| if i == NO_INDEX { f64::NAN } else { o.signals[i as usize].1.value };
+        let phase_attr = tables.phase_attributes[k][p.rank as usize];
+        let code_attr = tables.code_attributes[k][c.rank as usize];
+        Some(Common {
+            phase: (
+                ObsCode([b'L', band, phase_attr]),
+                &rover.signals[p.rover as usize].1,
+                &base.signals[p.base as usize].1,
+            ),
+            code: (
+                ObsCode([b'C', band, code_attr]),
+                &rover.signals[c.rover as usize].1,
+                &base.signals[c.base as usize].1,
+            ),
+            doppler_hz: (optional(rover, p.rover_doppler), optional(base, p.base_doppler)),
+            cn0_dbhz: (optional(rover, p.rover_cn0), optional(base, p.base_cn0)),
+        })
+    }
+}
+
+/// `obs` reports exactly the codes of `codes`, in that order.
+#[inline]
+fn same_codes(codes: &[ObsCode], obs: &SatObs) -> bool {
+    codes.len() == obs.signals.len() && codes.iter().zip(&obs.signals).all(|(a, (b, _))| a == b)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,5 +448,68 @@ mod tests {
             // Both outcomes were exercised.
             assert!(found > 200 && found < total, "{found} of {total}");
         }
+    }
+
+    /// The plan's choice against the scans' on random lists: per random pair of code lists, many satellites with
+    /// those lists and random values (usable or not, repeated codes included); the same codes, the same values
+    /// (the same first occurrences), the same Doppler and C/N0, or both nothing.
+    #[test]
+    fn plan_choice_is_the_scan_choice() {
+        let cfg = DdConfig::gps_l1_l2();
+        let tables = RankTables::new(&cfg.signals).unwrap();
+        let (mut rs, mut bs) = (SatScan::new(tables.len()), SatScan::new(tables.len()));
+        let mut plan = PairPlan::new(tables.len());
+        let mut x = 0x1234_5678_9ABC_DEF1_u64;
+        let (mut found, mut total) = (0, 0);
+        for _ in 0..2_000 {
+            let (ro0, bo0) = (random_obs(&mut x, SatId::gps(3)), random_obs(&mut x, SatId::gps(3)));
+            rs.fill(&tables, &ro0);
+            bs.fill(&tables, &bo0);
+            plan.rebuild((&rs, &ro0), (&bs, &bo0));
+            for _ in 0..20 {
+                // Same codes, new values.
+                let (mut ro, mut bo) = (ro0.clone(), bo0.clone());
+                for o in [&mut ro, &mut bo] {
+                    let fresh = random_obs(&mut x, SatId::gps(3));
+                    for (i, (_, v)) in o.signals.iter_mut().enumerate() {
+                        if let Some((_, w)) = fresh.signals.get(i) {
+                            *v = *w;
+                        }
+                    }
+                }
+                assert!(plan.matches(&ro, &bo));
+                rs.fill(&tables, &ro);
+                bs.fill(&tables, &bo);
+                for (k, spec) in cfg.signals.iter().enumerate() {
+                    let band = spec.freq.band;
+                    let a = plan.common(&tables, k, band, &ro, &bo);
+                    let b = common_phase_code(&tables, k, band, (&rs, &ro), (&bs, &bo));
+                    total += 1;
+                    match (a, b) {
+                        (None, None) => {}
+                        (Some(a), Some(b)) => {
+                            found += 1;
+                            assert_eq!(a.phase.0, b.phase.0);
+                            assert_eq!(a.code.0, b.code.0);
+                            for (p, q) in [(a.phase.1, b.phase.1), (a.phase.2, b.phase.2), (a.code.1, b.code.1)]
+                                .into_iter()
+                                .chain([(a.code.2, b.code.2)])
+                            {
+                                assert!(std::ptr::eq(p, q));
+                            }
+                            let bits = |(u, v): (f64, f64)| (u.to_bits(), v.to_bits());
+                            assert_eq!(bits(a.doppler_hz), bits(b.doppler_hz));
+                            assert_eq!(bits(a.cn0_dbhz), bits(b.cn0_dbhz));
+                        }
+                        (a, b) => panic!("signal {k}: {:?} vs {:?}", a.is_some(), b.is_some()),
+                    }
+                }
+            }
+            // Another code list does not match.
+            let mut other = ro0.clone();
+            other.signals.push((ObsCode([b'L', b'1', b'C']), ObsValue { value: 1.0, lli: None, snr: None }));
+            assert!(!plan.matches(&other, &bo0));
+        }
+        assert!(found > 500 && found < total, "{found} of {total}");
     }
 }
