@@ -15,8 +15,10 @@
 //!    or a 5 ms clock jump (which would otherwise cost range-rate × 4 ms ≈ 3 m) is absorbed exactly.
 //!    The source is evaluated at `t_tag − P/c`, then again at `t_tx` once the satellite clock is known.
 //! 2. Earth rotation during the flight (IS-GPS-200 §20.3.3.4.3.4): the satellite position, Earth-fixed at
-//!    `t_tx`, is rotated about Z by θ = ω_E τ into the frame of `t_rx`, with τ = ρ/c iterated three times
-//!    (converged to < 1 µm).
+//!    `t_tx`, is rotated about Z by θ = ω_E τ into the frame of `t_rx`, with τ = ρ/c iterated until a pass moves
+//!    τ by less than 10⁻¹² s (`rtkwave_orbit::emission::FLIGHT_TIME_TOL_S`; two passes for GNSS geometry, at
+//!    most three): each pass contracts the error by ω_E·|r_sat|/c ≈ 10⁻⁵, so the range is within ≈ 4·10⁻⁹ m of
+//!    the fixed point (three fixed passes before: 1 k instructions per epoch more, the same ranges to an ulp).
 //! 3. The model of an undifferenced observable is `ρ − c·δt^s(t_tx)`; the receiver clock term c·δt_r is
 //!    common to all satellites of the receiver and cancels in the double differences.
 //! 4. The receiver clock is then estimated (reported, and used for true times in the Doppler slip test and for
@@ -34,6 +36,7 @@ use nalgebra::{Matrix3, Vector3};
 use rtkwave_core::constants::{EARTH_ROTATION_RAD_S, SPEED_OF_LIGHT_M_S};
 use rtkwave_core::coords::ecef_to_enu_rotation;
 use rtkwave_core::{Ecef, Geodetic, GpsTime, SatId};
+use rtkwave_orbit::emission::FLIGHT_TIME_TOL_S;
 
 use crate::source::SatelliteSource;
 
@@ -123,14 +126,20 @@ impl ReceiverFrame {
     }
 
     /// Step 2 of the module docs: the satellite position `sat_at_emission_m` (Earth-fixed at emission) rotated
-    /// into the frame of the reception, and the range to it, m (three fixed-point passes τ = ρ/c).
+    /// into the frame of the reception, and the range to it, m: fixed-point passes τ = ρ/c from the unrotated
+    /// range until a pass moves ρ by less than c·[`FLIGHT_TIME_TOL_S`] (at most three passes).
     #[inline]
     pub fn sagnac(&self, sat_at_emission_m: &Ecef) -> (Ecef, f64) {
         let mut rot = *sat_at_emission_m;
         let mut range = (rot - self.pos_m).norm();
         for _ in 0..3 {
             rot = earth_rotation(sat_at_emission_m, range / SPEED_OF_LIGHT_M_S);
-            range = (rot - self.pos_m).norm();
+            let next = (rot - self.pos_m).norm();
+            let converged = (next - range).abs() < SPEED_OF_LIGHT_M_S * FLIGHT_TIME_TOL_S;
+            range = next;
+            if converged {
+                break;
+            }
         }
         (rot, range)
     }

@@ -108,18 +108,30 @@ pub fn small_angle_sin_cos(theta_rad: f64) -> (f64, f64) {
 /// Geometric range, m, from the satellite (ECEF position at emission) to the receiver (ECEF at reception), with
 /// the Earth rotation during the flight; also returns the satellite position in the reception frame.
 ///
-/// The flight time τ = |R_z(ω_E τ) r_sat − r_rx| / c is found by fixed-point iteration (three passes bring it to
-/// below 1 ps for any receiver on or near the Earth).
+/// The flight time τ = |R_z(ω_E τ) r_sat − r_rx| / c is found by fixed-point iteration from the unrotated range,
+/// until an iterate moves τ by less than [`FLIGHT_TIME_TOL_S`] (at most three passes). The iteration contracts
+/// by ω_E·|r_sat|/c < 1.1·10⁻⁵ per pass, so the range is then within 1.1·10⁻⁵·c·10⁻¹² ≈ 4·10⁻⁹ m (an ulp of
+/// a GNSS range) of the fixed point; for GNSS geometry two passes do it (the first moves τ by the Sagnac term,
+/// up to ≈ 10⁻⁷ s, the second by ≈ 10⁻¹² s).
 #[inline]
 pub fn range_with_earth_rotation(receiver_m: &Ecef, sat_at_emission_m: &Ecef) -> (f64, Ecef) {
     let mut tau = (sat_at_emission_m - receiver_m).norm() / SPEED_OF_LIGHT_M_S;
     let mut rotated = rotate_earth(sat_at_emission_m, tau);
+    let mut range = (rotated - receiver_m).norm();
     for _ in 0..2 {
-        tau = (rotated - receiver_m).norm() / SPEED_OF_LIGHT_M_S;
+        let next_tau = range / SPEED_OF_LIGHT_M_S;
+        if (next_tau - tau).abs() < FLIGHT_TIME_TOL_S {
+            break;
+        }
+        tau = next_tau;
         rotated = rotate_earth(sat_at_emission_m, tau);
+        range = (rotated - receiver_m).norm();
     }
-    ((rotated - receiver_m).norm(), rotated)
+    (range, rotated)
 }
+
+/// Convergence threshold of the flight-time iteration of [`range_with_earth_rotation`], s.
+pub const FLIGHT_TIME_TOL_S: f64 = 1e-12;
 
 #[cfg(test)]
 mod tests {

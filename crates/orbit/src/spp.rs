@@ -491,8 +491,10 @@ impl SppSolver {
                 tropo::SaastamoinenSite::new(geo.lat_rad, geo.height_m, cfg.relative_humidity),
             )
         });
-        let mut normal = Matrix4::<f64>::zeros();
-        let mut rhs = Vector4::<f64>::zeros();
+        // The normal equations' upper triangle and right-hand side, accumulated per element as
+        // `N += h hᵀ w`, `b += h (w v)` would (the same products and sums in the same order: the same bits).
+        let mut upper = [0.0f64; 10];
+        let mut rhs = [0.0f64; 4];
         let mut n_used = 0usize;
         let mut below = 0usize;
         // First the ranges of all candidates: independent chains of square roots and divisions, which the CPU
@@ -546,9 +548,18 @@ impl SppSolver {
                 continue;
             }
             let v = c.corrected_m - (range + x[3] + c.iono_m + c.tropo_m);
-            let h = Vector4::new(-los.x, -los.y, -los.z, 1.0);
-            normal += h * h.transpose() * c.weight;
-            rhs += h * (c.weight * v);
+            let h = [-los.x, -los.y, -los.z, 1.0];
+            let mut u = 0;
+            for i in 0..4 {
+                for j in i..4 {
+                    upper[u] += h[i] * h[j] * c.weight;
+                    u += 1;
+                }
+            }
+            let wv = c.weight * v;
+            for i in 0..4 {
+                rhs[i] += h[i] * wv;
+            }
             self.residuals[n_used] = SppResidual {
                 sat: c.sat,
                 residual_m: v,
@@ -563,7 +574,16 @@ impl SppSolver {
         if evaluate {
             self.atmosphere_at = Some(rx);
         }
-        (n_used, below, normal, rhs)
+        let mut normal = Matrix4::<f64>::zeros();
+        let mut u = 0;
+        for i in 0..4 {
+            for j in i..4 {
+                normal[(i, j)] = upper[u];
+                normal[(j, i)] = upper[u];
+                u += 1;
+            }
+        }
+        (n_used, below, normal, Vector4::from(rhs))
     }
 
     /// Whether [`Self::linearise`] about `x` evaluates the atmosphere, angles and weights (module docs).
