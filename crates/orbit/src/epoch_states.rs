@@ -38,6 +38,7 @@
 //! (L1, L1+L2, Standard and WAV) are identical but for one ratio printed 203.1 instead of 203.2.
 
 use crate::emission::{check_pseudorange, emission_time_with, Emission};
+use crate::store::StableSelection;
 use crate::{broadcast, EphemerisStore, OrbitError};
 use rtkwave_core::constants::{EARTH_ROTATION_RAD_S, GM_GPS_M3_S2, SPEED_OF_LIGHT_M_S, WGS84_A_M};
 use rtkwave_core::{Constellation, Ecef, GpsEphemeris, GpsTime, ObsEpoch, SatId, SatState};
@@ -111,6 +112,11 @@ pub struct EpochStates {
     /// GPS PRN → position in `entries` ([`NOT_CACHED`] when absent): an O(1) [`EpochStates::get`], which the
     /// double differences call four times per satellite (a binary search cost ≈ 80 instructions each).
     index: [u16; 256],
+    /// GPS PRN → the last record selection and the interval it holds over ([`EphemerisStore::select_stable`]),
+    /// for the store of fingerprint `selections_of`: a satellite's record is re-selected about once an hour
+    /// instead of every epoch.
+    selections: Vec<Option<StableSelection>>,
+    selections_of: Option<u64>,
 }
 
 /// No entry for this PRN.
@@ -124,6 +130,8 @@ impl EpochStates {
             entries: Vec::with_capacity(capacity),
             kepler: Vec::with_capacity(capacity),
             index: [NOT_CACHED; 256],
+            selections: vec![None; 256],
+            selections_of: None,
         }
     }
 
@@ -137,6 +145,10 @@ impl EpochStates {
         }
         self.entries.clear();
         self.kepler.clear();
+        if self.selections_of != Some(store.fingerprint()) {
+            self.selections.iter_mut().for_each(|s| *s = None);
+            self.selections_of = Some(store.fingerprint());
+        }
         // Two passes (loop fission): Kepler's equation of every satellite, then every state and acceleration,
         // so that the CPU overlaps the satellites' independent chains of libm calls (same bits as one pass).
         for obs in &epoch.sats {
@@ -152,7 +164,18 @@ impl EpochStates {
             else {
                 continue;
             };
-            let Ok((eph, c)) = store.select_with_constants(obs.sat, epoch.time) else { continue };
+            let cached = &mut self.selections[obs.sat.prn as usize];
+            let selection = match *cached {
+                Some(s) if s.holds_at(epoch.time) => s,
+                _ => match store.select_stable(obs.sat, epoch.time) {
+                    Ok(s) => *cached.insert(s),
+                    Err(_) => {
+                        *cached = None;
+                        continue;
+                    }
+                },
+            };
+            let Some((eph, c)) = store.selected(&selection) else { continue };
             let t_ref = epoch.time.add_s(-p_m / SPEED_OF_LIGHT_M_S);
             // The store's records were validated when it was built.
             let Ok(k) = broadcast::kepler_validated(eph, c, t_ref) else { continue };
@@ -280,6 +303,33 @@ mod tests {
         assert!(worst_2ms < 1e-7, "position error {worst_2ms} m within 2 ms");
         assert!(worst < 1e-7, "position error {worst} m within {MAX_EXPANSION_S} s");
         assert!(c.state_at(t0.add_s(1.5 * MAX_EXPANSION_S)).is_none());
+    }
+
+    /// A table kept from epoch to epoch (its record selections cached) against a new table every epoch: the same
+    /// records and the same bits, over six hours of 11 s epochs across t_oe changes, and after a change of store.
+    #[test]
+    fn cached_selections_give_the_fresh_tables() {
+        use crate::test_support::g06_0600;
+        use rtkwave_core::{EpochFlag, ObsCode, ObsValue, SatObs};
+        let stores = [EphemerisStore::new(vec![g06_0400(), g06_0600()]), EphemerisStore::new(vec![g06_0600()])];
+        let mut kept = EpochStates::with_capacity(4);
+        let t0 = g06_0400().toe.add_s(-1800.0);
+        for k in 0..2000 {
+            let store = &stores[usize::from(k >= 1500)];
+            let time = t0.add_s(11.0 * k as f64);
+            let v = ObsValue { value: 2.2e7, lli: None, snr: None };
+            let sats = vec![SatObs { sat: g06_0400().sat, signals: vec![(ObsCode::new("C1C").unwrap(), v)] }];
+            let epoch = ObsEpoch { time, flag: EpochFlag::Ok, clock_offset_s: None, sats };
+            let mut fresh = EpochStates::with_capacity(4);
+            kept.fill(store, &epoch);
+            fresh.fill(store, &epoch);
+            assert_eq!(kept.entries().len(), fresh.entries().len(), "{time}");
+            for (a, b) in kept.entries().iter().zip(fresh.entries()) {
+                assert_eq!(a.ephemeris.iode, b.ephemeris.iode);
+                assert_eq!(a.state.pos_m, b.state.pos_m);
+                assert_eq!(a.state.clock_bias_s.to_bits(), b.state.clock_bias_s.to_bits());
+            }
+        }
     }
 
     /// Without the acceleration the error at 20 ms is ≈ ½·0.6·(0.02)² ≈ 1e-4 m: the J₂ + frame terms matter.

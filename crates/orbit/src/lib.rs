@@ -36,7 +36,7 @@ pub use epoch_states::{CachedSat, EpochStates};
 pub use error::OrbitError;
 pub use group_delay::{clock_bias_for_s, ClockSignal};
 pub use spp::{CodeCombination, SkipCounts, SppConfig, SppResidual, SppSeed, SppSolution, SppSolver};
-pub use store::{EphemerisStore, SelectionPolicy};
+pub use store::{EphemerisStore, SelectionPolicy, StableSelection};
 
 #[cfg(test)]
 #[path = "../tests/common/brdc.rs"]

@@ -595,9 +595,10 @@ impl SppSolver {
 
 /// Azimuth (from north, clockwise, in [0, 2π)) and elevation, rad, of the line of sight `los` (ECEF, any
 /// length) in the local frame `enu_rot` (`coords::ecef_to_enu_rotation` at the receiver): the arithmetic of
-/// `rtkwave_core::coords::azimuth_elevation` with the frame computed once. Also (sin A, cos A) = (e, n)/h and
-/// sin E = u/|enu| of the local components (e, n, u), h = √(e² + n²): the values of sin/cos of the returned
-/// angles to a few ulps, without evaluating them ((0, 1) for the azimuth straight overhead, as atan2(0, 0) = 0).
+/// `rtkwave_core::coords::azimuth_elevation` with the frame computed once (the elevation as asin(u/|enu|)
+/// instead of atan2(u, h): see the comment inside). Also (sin A, cos A) = (e, n)/h and sin E = u/|enu| of the local
+/// components (e, n, u), h = √(e² + n²): the values of sin/cos of the returned angles to a few ulps, without
+/// evaluating them ((0, 1) for the azimuth straight overhead, as atan2(0, 0) = 0).
 fn azimuth_elevation_in(enu_rot: &nalgebra::Matrix3<f64>, los: &Ecef) -> (f64, f64, (f64, f64), f64) {
     let enu = enu_rot * los;
     let h2 = enu.x * enu.x + enu.y * enu.y;
@@ -607,8 +608,11 @@ fn azimuth_elevation_in(enu_rot: &nalgebra::Matrix3<f64>, los: &Ecef) -> (f64, f
         az += 2.0 * std::f64::consts::PI;
     }
     let sin_cos_az = if horiz > 0.0 { (enu.x / horiz, enu.y / horiz) } else { (0.0, 1.0) };
-    let sin_el = enu.z / (h2 + enu.z * enu.z).sqrt();
-    (az, enu.z.atan2(horiz), sin_cos_az, sin_el)
+    let sin_el = (enu.z / (h2 + enu.z * enu.z).sqrt()).clamp(-1.0, 1.0);
+    // asin of the sine rather than atan2(u, h), for half the cost: the same angle to an ulp but near the zenith,
+    // where asin amplifies the sine's rounding (to ≈ 10⁻¹³ rad at 89.9°, immaterial to the atmosphere, the
+    // weights and the mask it feeds).
+    (az, sin_el.asin(), sin_cos_az, sin_el)
 }
 
 /// Error of a solution against a known position, in the local frame of the truth: (east, north, up), m.

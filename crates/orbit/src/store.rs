@@ -69,6 +69,66 @@ pub struct EphemerisStore {
     policy: SelectionPolicy,
     dropped_invalid: usize,
     dropped_duplicate: usize,
+    /// A hash of the records and the policy ([`EphemerisStore::fingerprint`]).
+    fingerprint: u64,
+}
+
+/// A choice of [`EphemerisStore::select`] with the open interval of times around its `t` over which the choice
+/// is the same ([`EphemerisStore::select_stable`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StableSelection {
+    /// Index of the record in the store.
+    pub(crate) index: usize,
+    /// The choice holds for every t with `after_ns < t.nanos() < before_ns` (empty when the choice was made at
+    /// a switching instant, or when the policy's margin is NaN).
+    pub after_ns: i64,
+    /// See `after_ns`.
+    pub before_ns: i64,
+}
+
+impl StableSelection {
+    /// Whether the choice holds at `t`.
+    #[inline]
+    pub fn holds_at(&self, t: GpsTime) -> bool {
+        self.after_ns < t.nanos() && t.nanos() < self.before_ns
+    }
+}
+
+/// The hash of [`EphemerisStore::fingerprint`]: every field of every record (f64 by its bits) and the policy.
+fn fingerprint_of(records: &[GpsEphemeris], policy: &SelectionPolicy) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::hash::DefaultHasher::new();
+    policy.fit_margin_s.to_bits().hash(&mut h);
+    policy.allow_unhealthy.hash(&mut h);
+    for r in records {
+        (r.sat, r.toc, r.toe, r.iode, r.iodc, r.health).hash(&mut h);
+        for v in [
+            r.af0_s,
+            r.af1,
+            r.af2_per_s,
+            r.crs_m,
+            r.delta_n_rad_s,
+            r.m0_rad,
+            r.cuc_rad,
+            r.e,
+            r.cus_rad,
+            r.sqrt_a,
+            r.cic_rad,
+            r.omega0_rad,
+            r.cis_rad,
+            r.i0_rad,
+            r.crc_m,
+            r.omega_rad,
+            r.omega_dot_rad_s,
+            r.idot_rad_s,
+            r.tgd_s,
+            r.ura_m,
+            r.fit_interval_h,
+        ] {
+            v.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
 }
 
 /// Half of the record's curve-fit interval, s (0 or the flag value 1 → 4 h).
@@ -117,7 +177,17 @@ impl EphemerisStore {
             }
         }
         let constants = records.iter().map(RecordConstants::new).collect();
-        EphemerisStore { records, constants, slots, slot_index, policy, dropped_invalid, dropped_duplicate }
+        let fingerprint = fingerprint_of(&records, &policy);
+        EphemerisStore {
+            records,
+            constants,
+            slots,
+            slot_index,
+            policy,
+            dropped_invalid,
+            dropped_duplicate,
+            fingerprint,
+        }
     }
 
     /// The selection policy in force.
@@ -181,6 +251,69 @@ impl EphemerisStore {
         t: GpsTime,
     ) -> Result<(&GpsEphemeris, &RecordConstants), OrbitError> {
         self.select_index(sat, t).map(|i| (&self.records[i], &self.constants[i]))
+    }
+
+    /// A hash of every record and the policy: two stores with the same fingerprint make the same choices
+    /// (up to a 64-bit hash collision), so a cache of [`StableSelection`]s can tell whether it is still valid.
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
+    }
+
+    /// The record and constants of a [`StableSelection`] made by this store (`None` for an index it does not
+    /// have: a selection of another store).
+    pub fn selected(&self, s: &StableSelection) -> Option<(&GpsEphemeris, &RecordConstants)> {
+        Some((self.records.get(s.index)?, self.constants.get(s.index)?))
+    }
+
+    /// [`Self::select`] with the interval of times around `t` over which its choice stays the same.
+    ///
+    /// The choice depends on t only through the signs of t − t_oe ∓ (largest limit) (the window searched),
+    /// t − t_oe ∓ (the record's limit) (its acceptance) for every record of the satellite, and of
+    /// |t − t_oe_j| − |t − t_oe_k| (the nearest record) for every pair, i.e. on which side of the instants
+    /// t_oe ± limit and (t_oe_j + t_oe_k)/2 t lies. The interval is the one between the nearest such instants
+    /// either side of t, each widened by 2 ns against the rounding of the f64 comparisons (t differences are
+    /// exact nanoseconds converted once); empty when t is within it of one. Costs a pass over the satellite's
+    /// records and their pairs (≈ 10² instants a day): for a caller that selects again and again, as
+    /// [`crate::EpochStates`] does once per satellite and epoch.
+    pub fn select_stable(&self, sat: SatId, t: GpsTime) -> Result<StableSelection, OrbitError> {
+        let index = self.select_index(sat, t)?;
+        let tn = t.nanos();
+        let empty = StableSelection { index, after_ns: tn, before_ns: tn };
+        let Some(slot) = self.slot(sat) else { return Ok(empty) };
+        let max = slot.max_limit_s;
+        if !max.is_finite() {
+            return Ok(empty);
+        }
+        const MARGIN_NS: i64 = 2;
+        let (mut after, mut before) = (i64::MIN, i64::MAX);
+        let mut cut = |at_ns: i64| {
+            if at_ns + MARGIN_NS < tn {
+                after = after.max(at_ns + MARGIN_NS);
+            } else if at_ns - MARGIN_NS > tn {
+                before = before.min(at_ns - MARGIN_NS);
+            } else {
+                (after, before) = (tn, tn);
+            }
+        };
+        let recs = &self.records[slot.start..slot.end];
+        let max_ns = (max * 1e9).round() as i64;
+        for (j, r) in recs.iter().enumerate() {
+            let toe = r.toe.nanos();
+            let limit = half_fit_interval_s(r) + self.policy.fit_margin_s;
+            if !limit.is_finite() {
+                return Ok(empty);
+            }
+            let limit_ns = (limit * 1e9).round() as i64;
+            for at in [toe - max_ns, toe + max_ns, toe - limit_ns, toe + limit_ns] {
+                cut(at);
+            }
+            for q in &recs[j + 1..] {
+                // (toe_j + toe_q)/2, rounded down; the margin covers the half nanosecond.
+                let (a, b) = (toe, q.toe.nanos());
+                cut(a / 2 + b / 2 + (a % 2 + b % 2) / 2);
+            }
+        }
+        Ok(StableSelection { index, after_ns: after, before_ns: before })
     }
 
     /// [`Self::select`] as an index in `records`.
@@ -298,6 +431,68 @@ mod tests {
                     (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
                     (a, b) => panic!("{t}: {a:?} vs {b:?}"),
                 }
+            }
+        }
+    }
+
+    /// Every stable selection holds over its interval: at the interval's ends (inside), at random instants
+    /// inside, and it is the plain selection at its own instant; over a day in 7 s steps with the records of
+    /// `windowed_selection_is_the_full_scan`, for several policies. The intervals are long (re-selection about
+    /// once an hour), but for the NaN margin (no interval).
+    #[test]
+    fn stable_selection_holds_over_its_interval() {
+        let base = g06_0400();
+        let mut recs = Vec::new();
+        for (k, hours) in [0.0, 2.0, 4.0, 6.0, 7.5, 10.0, 12.0, 16.0, 16.0, 20.0, 30.0].iter().enumerate() {
+            let mut e = base;
+            e.toe = at(0.0).add_s(hours * 3600.0);
+            e.toc = e.toe;
+            e.fit_interval_h = [0.0, 4.0, 6.0, 1.0, 8.0, 4.0, 2.0, 4.0, 4.0, 12.0, 4.0][k];
+            e.health = u32::from(k == 5);
+            e.iode = 10 + k as u32;
+            e.iodc = if k == 7 { 999 } else { e.iode };
+            recs.push(e);
+        }
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for policy in [
+            SelectionPolicy::default(),
+            SelectionPolicy { fit_margin_s: 0.0, allow_unhealthy: true },
+            SelectionPolicy { fit_margin_s: f64::NAN, allow_unhealthy: false },
+        ] {
+            let store = EphemerisStore::with_policy(recs.clone(), policy);
+            let (mut reselections, mut steps) = (0usize, 0usize);
+            let mut last: Option<StableSelection> = None;
+            for i in 0..(36 * 3600 / 7) {
+                let t = at(0.0).add_s(-3.0 * 3600.0 + 7.0 * i as f64);
+                let Ok(plain) = store.select(base.sat, t) else {
+                    assert!(store.select_stable(base.sat, t).is_err());
+                    continue;
+                };
+                steps += 1;
+                if !matches!(last, Some(s) if s.holds_at(t)) {
+                    reselections += 1;
+                    last = store.select_stable(base.sat, t).ok();
+                }
+                let s = last.unwrap();
+                assert!(std::ptr::eq(store.selected(&s).unwrap().0, plain), "{t}");
+                if s.after_ns < s.before_ns {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    let span = (s.before_ns - s.after_ns) as u64;
+                    for probe in [s.after_ns + 1, s.before_ns - 1, s.after_ns + 1 + (x % span.max(2)) as i64] {
+                        let tp = t.add_s((probe - t.nanos()) as f64 / 1e9);
+                        if s.holds_at(tp) {
+                            let chosen = store.select(base.sat, tp).unwrap();
+                            assert!(std::ptr::eq(chosen, store.selected(&s).unwrap().0), "{t} probe {tp}");
+                        }
+                    }
+                }
+            }
+            if policy.fit_margin_s.is_nan() {
+                assert_eq!(reselections, steps);
+            } else {
+                assert!(reselections * 100 < steps, "{reselections} re-selections in {steps} steps");
             }
         }
     }
