@@ -35,6 +35,13 @@
 //! * forward, other modes: [`SlidingDwt`] reads every coefficient whose inputs lie inside the window from
 //!   undecimated streams extended by one value per band and level per sample, and computes from the window only
 //!   the few near its edges, over an extension built by a precomputed gather; bit-identical as well;
+//! * thresholds, rank-1 path: a level's λ is needed exactly only if some coefficient the newest-sample form reads
+//!   survives it; where the largest of them, M, lies below any λ the band's median can give (one counting
+//!   pass: at most ⌊(n − 1)/2⌋ values of |d| below the median floor t of M, private module `lambda_bound`), λ
+//!   is given as +∞ (the same +0.0 terms, so the same bits) and its exact value is left pending for
+//!   [`SlidingEstimator::last_summary`] and [`SlidingEstimator::last_reconstruction`], which compute it from the
+//!   kept bands; otherwise, and for bands of at most 8 values, the median as above (`PivotMedian`). The
+//!   summary's zeroed count is computed on demand as well;
 //! * thresholds, exact paths: the MAD median of each level from `RunningMad` (private module `running_mad`): the shared
 //!   detail coefficients are kept sorted per phase (one replacement per window), the few others are sorted
 //!   apart, and the middle ranks of the union are found by bisection; the thresholds are then applied only to
@@ -77,13 +84,15 @@
 //! | same, incremental                                              | 3 709  | 4 432  | 5 694  | 7 336  | 9 408  |
 //! | same, now                                                      | 3 677  | 3 687  | 4 103  | 4 750  | 5 571  |
 //! | same, rank-1 (commit 37d819e)                                  | —      | —      | 2 224  | 2 855  | 3 885  |
-//! | same, rank-1 now                                               | —      | —      | 2 199  | 2 631  | 3 208  |
+//! | same, rank-1 (commit fb6e953)                                  | —      | —      | 2 199  | 2 631  | 3 208  |
+//! | same, rank-1 now (certified thresholds)                        | —      | —      | 2 139  | 2 710  | 3 207  |
 //! | paper rule (bior3.5, 1 level, periodization, hard), full       | 2 304  | 3 831  | 6 533  | 11 274 | 19 962 |
 //! | same, streams                                                  | 1 719  | 2 333  | 3 027  | 3 976  | 5 034  |
 //! | same, incremental                                              | 1 501  | 2 131  | 2 526  | 2 903  | 3 518  |
 //! | same, now                                                      | 1 170  | 1 451  | 1 770  | 1 811  | 1 920  |
 //! | same, rank-1 (commit 37d819e)                                  | 992    | 1 099  | 1 349  | 1 513  | 1 955  |
-//! | same, rank-1 now                                               | 1 090  | 1 044  | 1 129  | 1 335  | 1 507  |
+//! | same, rank-1 (commit fb6e953)                                  | 1 090  | 1 044  | 1 129  | 1 335  | 1 507  |
+//! | same, rank-1 now (certified thresholds)                        | —      | —      | 1 016  | 1 410  | 1 547  |
 //! | default but symmetric boundary, full                           | 21 627 | 23 028 | 28 645 | 35 338 | 47 971 |
 //! | same, streams                                                  | 14 663 | 15 219 | 18 718 | 21 254 | 24 417 |
 //! | same, incremental                                              | 8 022  | 8 392  | 9 655  | 11 385 | 13 599 |
@@ -111,6 +120,23 @@
 //! What remains at τ = 64 (of ≈ 3 210): the rank-1 updates ≈ 400, the band reads ≈ 400, the medians ≈ 700,
 //! the newest-sample form ≈ 450, the exact recomputation ≈ 75 amortised, thresholds, summary and call overhead
 //! the rest. (Exact path, of ≈ 5 570: forward ≈ 47 %, medians ≈ 30 %, newest-sample form ≈ 9 %.)
+//!
+//! The synthetic series of `examples/push_count.rs` (a sine plus a period-13 pattern, no noise) is the worst
+//! case of the certified thresholds: its read coefficients mostly exceed λ, so the count is paid on top of the
+//! median (the "now (certified thresholds)" rows). On the series the engine feeds (the UPC L1+L2 WAV run:
+//! 89 132 estimates of ≈ 25 double-difference series at a time, 28 estimators, recorded and replayed through
+//! the default configuration) the certificate holds for 82 % of the level-1 and 91 % of the level-2
+//! thresholds, and an update costs
+//! ≈ 2 920 instructions against ≈ 3 195 at commit fb6e953 (the same estimates, bit for bit; ≈ 100 of each
+//! figure are the replay's own construction of the estimators); in the engine itself (callgrind of `rtkwave
+//! solve`, 90 900 pushes) `push` went from 274.9 M to 250.1 M instructions, ≈ 3 020 → 2 750 per push. There, of the ≈ 2 800 of `push` itself: the
+//! rank-1 updates ≈ 440 (memory-bound: ≈ 24 % of its time), the band reads ≈ 350 (the strided ones of levels ≥ 2
+//! ≈ 250), the newest-sample form ≈ 320, the counting passes ≈ 160, the exact medians of levels 3 and 4 and
+//! of the uncertified levels ≈ 340, the recomputation ≈ 75. Tried and dropped (no gain in instructions): the
+//! bands held twice so that the form reads window-order slices; the form's terms computed over contiguous arcs
+//! of the band and summed in the form's order (arcs of 2–6 terms are too short to vectorise); certifying the
+//! 4- and 8-value bands too (their sorting networks are cheaper than the certificate); a four-fold unrolled
+//! strided band read.
 
 use crate::circular_dwt::CircularDwt;
 use crate::error::WaveletError;
@@ -125,7 +151,7 @@ use crate::running_mad::RunningMad;
 use crate::sliding_dwt::SlidingDwt;
 use crate::threshold::{
     apply_lambdas, highpass_gains, level_lambdas, level_lambdas_by, median_abs, shrink, universal_threshold,
-    zeroed_count, NoiseSigma, ShrinkSummary, ThresholdRule, ThresholdScope, MAD_NORMAL_CONSTANT,
+    zeroed_count, NoiseSigma, ShrinkSummary, ThresholdKind, ThresholdRule, ThresholdScope, MAD_NORMAL_CONSTANT,
 };
 use crate::wavelet::Wavelet;
 
@@ -561,44 +587,32 @@ impl SlidingEstimator {
                 self.pending = 0;
                 let (sigma_finest, lambda_finest) = match self.rule.sigma {
                     NoiseSigma::Mad => {
-                        let factor = self.factor;
-                        let point = &self.point;
-                        let read_max = |l: usize| point.max_abs_read_rotated(l, (r1.detail(l), r1.detail_rotation(l)));
-                        let pending = &mut self.pending;
-                        let k = self.median_per_lambda;
-                        // λ of `level` from its band, or +∞ where it zeroes every coefficient read from the levels
-                        // `reads` it applies to whatever its value (`lambda_bound`): then the same +0.0 terms (bands
-                        // of at most 8 values: their median by a sorting network costs no more than the count)
-                        let mut lambda_at = |level: usize, reads: std::ops::RangeInclusive<usize>| -> (f64, f64) {
-                            let d = r1.detail(level);
-                            if d.len() > 8 {
-                                let m = reads.map(read_max).fold(0.0, f64::max);
-                                if let Some(t) = median_floor(m, k, factor, kind) {
-                                    if median_at_least(d, t) {
-                                        *pending |= 1 << (level - 1);
-                                        return (f64::NAN, f64::INFINITY);
-                                    }
-                                }
-                            }
-                            let sigma = medians.median_abs(level, d, start) / MAD_NORMAL_CONSTANT;
-                            // λ = σ · √(2 ln τ), as `level_lambdas_by` (τ ≥ 4)
-                            (sigma, sigma * factor)
-                        };
                         let (last, per_level) = match self.rule.scope {
                             ThresholdScope::Finest => (1, false),
                             ThresholdScope::AllLevels => (levels, false),
                             ThresholdScope::LevelDependent => (levels, true),
                         };
-                        let (sigma1, lambda1) = lambda_at(1, if per_level { 1..=1 } else { 1..=last });
+                        let mut at = Rank1Lambdas {
+                            r1,
+                            medians,
+                            point: &self.point,
+                            factor: self.factor,
+                            median_per_lambda: self.median_per_lambda,
+                            kind,
+                            start,
+                            pending: 0,
+                        };
+                        let (sigma1, lambda1) = at.lambda(1, if per_level { 1 } else { last });
                         for (li, l) in self.lambdas.iter_mut().enumerate() {
                             let level = li + 1;
                             *l = match level {
                                 _ if level > last || level > levels => None,
                                 1 => Some(lambda1),
-                                _ if per_level => Some(lambda_at(level, level..=level).1),
+                                _ if per_level => Some(at.lambda(level, level).1),
                                 _ => Some(lambda1),
                             };
                         }
+                        self.pending = at.pending;
                         (sigma1, lambda1)
                     }
                     NoiseSigma::Known(_) => {
@@ -679,6 +693,47 @@ impl SlidingEstimator {
         let r = self.last_reconstruction();
         let (last, previous) = (r[r.len() - 1], r[r.len() - 2]);
         Some(if linear { 2.0 * last - previous } else { last })
+    }
+}
+
+/// The thresholds of the rank-1 path from its kept bands (free of closures so that all of it compiles into
+/// [`SlidingEstimator::push`]'s AVX2 build).
+const CERTIFY_MIN: usize = 8;
+
+struct Rank1Lambdas<'a> {
+    r1: &'a Rank1Dwt,
+    medians: &'a mut PivotMedian,
+    point: &'a PointSynthesis,
+    factor: f64,
+    median_per_lambda: f64,
+    kind: ThresholdKind,
+    start: usize,
+    /// Bit L − 1: λ of level L left pending (+∞ given).
+    pending: u64,
+}
+
+impl Rank1Lambdas<'_> {
+    /// σ and λ of `level` from its band, or (NaN, +∞) where λ zeroes every coefficient read from levels `level ..=
+    /// last` (those it applies to) whatever its value (`lambda_bound`): the same +0.0 terms. Bands of at most 8
+    /// values are not tried (their median by a sorting network costs no more than the count).
+    #[inline(always)]
+    fn lambda(&mut self, level: usize, last: usize) -> (f64, f64) {
+        let d = self.r1.detail(level);
+        if d.len() > CERTIFY_MIN {
+            let mut m: f64 = 0.0;
+            for l in level..=last {
+                m = m.max(self.point.max_abs_read_rotated(l, (self.r1.detail(l), self.r1.detail_rotation(l))));
+            }
+            if let Some(t) = median_floor(m, self.median_per_lambda, self.kind) {
+                if median_at_least(d, t) {
+                    self.pending |= 1 << (level - 1);
+                    return (f64::NAN, f64::INFINITY);
+                }
+            }
+        }
+        let sigma = self.medians.median_abs(level, d, self.start) / MAD_NORMAL_CONSTANT;
+        // λ = σ · √(2 ln τ), as `level_lambdas_by` (τ ≥ 4)
+        (sigma, sigma * self.factor)
     }
 }
 

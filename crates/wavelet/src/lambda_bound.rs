@@ -23,37 +23,36 @@
 
 use crate::threshold::{ThresholdKind, MAD_NORMAL_CONSTANT};
 
-/// λ from a median, in the steps of `threshold::level_lambdas_by` (σ = median / 0.6745, λ = σ · factor,
-/// `factor` = √(2 ln n) > 0).
-#[inline(always)]
-pub(crate) fn lambda_of_median(median: f64, factor: f64) -> f64 {
-    (median / MAD_NORMAL_CONSTANT) * factor
-}
-
 /// `0.6745 / factor`, the median per unit λ ([`median_floor`]'s argument).
 pub(crate) fn median_per_lambda(factor: f64) -> f64 {
     MAD_NORMAL_CONSTANT / factor
 }
 
-/// A median t whose λ ([`lambda_of_median`]) zeroes every coefficient of magnitude ≤ `m` under `kind`:
-/// `λ(t) ≥ m` (soft) or `λ(t) > m` (hard). `k` = [`median_per_lambda`]`(factor)`; t is `m · k` raised by
-/// 4 ulps (the roundings of `m · k` and of λ's two steps are 2 ulps at most), checked; `None` if the check fails
-/// (`m` not finite, or 0 under a hard rule).
+/// A median t whose λ (`σ = t / 0.6745`, `λ = σ · factor`, the steps of `threshold::level_lambdas_by`) zeroes every coefficient of magnitude ≤ `m` under either kind:
+/// `λ(t) > m` (`λ(0) = 0 ≥ 0` for m = 0 under a soft rule; `None` under a hard one), with
+/// `k` = [`median_per_lambda`]`(factor)`.
+///
+/// `t = (m · k) · (1 + 2⁻⁵⁰)`, no division: with u = 2⁻⁵³ each of the five roundings on the way from m to λ(t)
+/// (k, m · k, × (1 + 2⁻⁵⁰), ÷ 0.6745, × factor) loses at most a factor (1 − u), so
+/// `λ(t) ≥ m (1 + 8u)(1 − u)⁵ > m` while every intermediate is a normal number, which `1e-290 ≤ m ≤ 1e290`
+/// ensures (k ≈ 0.1–0.5 for τ ≥ 4); outside that range, `None` (the exact median is taken).
 #[inline(always)]
-pub(crate) fn median_floor(m: f64, k: f64, factor: f64, kind: ThresholdKind) -> Option<f64> {
-    let t = (m * k) * (1.0 + 4.0 * f64::EPSILON);
-    let lambda = lambda_of_median(t, factor);
-    let zeroes = match kind {
-        ThresholdKind::Soft => lambda >= m,
-        ThresholdKind::Hard => lambda > m,
-    };
-    (zeroes && lambda.is_finite()).then_some(t)
+pub(crate) fn median_floor(m: f64, k: f64, kind: ThresholdKind) -> Option<f64> {
+    if m == 0.0 {
+        return (kind == ThresholdKind::Soft).then_some(0.0);
+    }
+    (1e-290..=1e290).contains(&m).then_some((m * k) * (1.0 + 4.0 * f64::EPSILON))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::threshold::{median_abs, shrink_value, universal_threshold};
+
+    /// λ from a median, in the steps of `threshold::level_lambdas_by` (σ = median / 0.6745, λ = σ · factor).
+    fn lambda_of_median(median: f64, factor: f64) -> f64 {
+        (median / MAD_NORMAL_CONSTANT) * factor
+    }
 
     fn xorshift(state: &mut u64) -> f64 {
         *state ^= *state << 13;
@@ -62,8 +61,9 @@ mod tests {
         (*state >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// λ of the floor zeroes `m`, and the floor is within 8 ulps of the real quotient, for magnitudes over
-    /// 600 orders, both kinds and several window lengths.
+    /// λ of the floor zeroes `m` (also at the ends of the range and at the worst-rounded mantissas), and the
+    /// floor is within 8 ulps of the real quotient, for magnitudes over 580 orders, both kinds and several window
+    /// lengths.
     #[test]
     fn floor_zeroes_the_bound_and_is_tight() {
         let mut state = 0x0123_4567_89ab_cdefu64;
@@ -71,9 +71,9 @@ mod tests {
             let factor = universal_threshold(1.0, n);
             let k = median_per_lambda(factor);
             for _ in 0..20_000 {
-                let m = (xorshift(&mut state) + 0.5) * 10f64.powi((xorshift(&mut state) * 600.0) as i32 - 300);
+                let m = (xorshift(&mut state) + 1.0) * 10f64.powi((xorshift(&mut state) * 579.0) as i32 - 290);
                 for kind in [ThresholdKind::Soft, ThresholdKind::Hard] {
-                    let t = median_floor(m, k, factor, kind).unwrap();
+                    let t = median_floor(m, k, kind).unwrap();
                     let lambda = lambda_of_median(t, factor);
                     assert_eq!(shrink_value(m, lambda, kind).to_bits(), 0, "n={n} m={m:e} {kind:?}");
                     assert_eq!(shrink_value(-m, lambda, kind).to_bits(), 0, "n={n} m={m:e} {kind:?}");
@@ -82,12 +82,24 @@ mod tests {
                 }
             }
         }
+        for n in 4..=2048usize {
+            let factor = universal_threshold(1.0, n);
+            let k = median_per_lambda(factor);
+            for m in [1e-290, 1e290, 1.0, f64::from_bits(0x3ff0_0000_0000_0001), f64::from_bits(0x3fef_ffff_ffff_ffff)]
+            {
+                for m in [m, m * 1.5, m / 1.5] {
+                    let Some(t) = median_floor(m, k, ThresholdKind::Hard) else { continue };
+                    assert!(lambda_of_median(t, factor) > m, "n={n} m={m:e}");
+                }
+            }
+        }
         let factor = universal_threshold(1.0, 64);
         let k = median_per_lambda(factor);
-        assert_eq!(median_floor(0.0, k, factor, ThresholdKind::Soft), Some(0.0));
-        assert_eq!(median_floor(0.0, k, factor, ThresholdKind::Hard), None);
-        assert_eq!(median_floor(f64::INFINITY, k, factor, ThresholdKind::Soft), None);
-        assert_eq!(median_floor(f64::NAN, k, factor, ThresholdKind::Soft), None);
+        assert_eq!(median_floor(0.0, k, ThresholdKind::Soft), Some(0.0));
+        assert_eq!(median_floor(0.0, k, ThresholdKind::Hard), None);
+        assert_eq!(median_floor(f64::INFINITY, k, ThresholdKind::Soft), None);
+        assert_eq!(median_floor(f64::NAN, k, ThresholdKind::Soft), None);
+        assert_eq!(median_floor(1e-300, k, ThresholdKind::Soft), None);
     }
 
     /// Any median ≥ the floor gives a λ that zeroes `m` (monotonicity of the floating-point steps), checked
@@ -105,7 +117,7 @@ mod tests {
             assert_eq!(lambda, universal_threshold(median / MAD_NORMAL_CONSTANT, 64));
             let m = xorshift(&mut state) * 3.0;
             for kind in [ThresholdKind::Soft, ThresholdKind::Hard] {
-                let t = median_floor(m, median_per_lambda(factor), factor, kind).unwrap();
+                let t = median_floor(m, median_per_lambda(factor), kind).unwrap();
                 if median >= t {
                     assert_eq!(shrink_value(m, lambda, kind).to_bits(), 0, "m={m} median={median} {kind:?}");
                 }

@@ -44,7 +44,7 @@ impl PivotMedian {
     /// `median(|d|)` of the band `d` of `level` (1 = finest) of the window starting at absolute sample `start`
     /// (any count congruent to it modulo `2^level`), NumPy's convention for even counts; 0 for an empty band or
     /// a level beyond those planned.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn median_abs(&mut self, level: usize, d: &[f64], start: usize) -> f64 {
         let Some(pivots) = level.checked_sub(1).and_then(|li| self.pivots.get_mut(li)) else { return 0.0 };
         let Some(pivot) = pivots.get_mut(start & ((1 << level) - 1)) else { return 0.0 };

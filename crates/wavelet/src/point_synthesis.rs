@@ -145,7 +145,7 @@ impl PointSynthesis {
     /// The largest `|c|` of the coefficients the form reads from detail level `level` (1 = finest), held
     /// rotated as in [`PointSynthesis::evaluate_shrunk_rotated`] (0 for a level it does not read; a NaN is
     /// passed over).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn max_abs_read_rotated(&self, level: usize, detail: (&[f64], usize)) -> f64 {
         let (c, rot) = detail;
         let Some(weights) = level.checked_sub(1).and_then(|li| self.details.get(li)) else { return 0.0 };
