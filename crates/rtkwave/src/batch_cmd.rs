@@ -29,7 +29,7 @@
 //! it is reported in its row of the table and the command fails at the end.
 
 use crate::cli::{Cli, Command};
-use crate::output::write_atomic;
+use crate::output::{commit, write_atomic, Staged};
 use crate::solve_summary::SolveSummary;
 use crate::Error;
 use clap::{Args, Parser};
@@ -38,7 +38,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{mpsc, Mutex};
 use std::time::Instant;
 
 /// Arguments of `rtkwave batch`.
@@ -326,11 +326,30 @@ fn estimated_cost(spec: &BaselineSpec, dir: &Path) -> f64 {
     (size(&spec.rover) + size(&spec.base)) * dual * wav
 }
 
-fn solve_one(name: &str, spec: &BaselineSpec, dir: &Path, out_dir: &Path) -> Result<SolveSummary, String> {
+/// One baseline's `rtkwave solve`, its outputs staged for the committer thread.
+fn solve_one(
+    name: &str,
+    spec: &BaselineSpec,
+    dir: &Path,
+    out_dir: &Path,
+) -> Result<(SolveSummary, Vec<Staged>), String> {
     let argv = spec.solve_command_line(name, dir, out_dir)?;
     let cli = Cli::try_parse_from(&argv).map_err(|e| format!("baseline {name:?}: {}", e.to_string().trim()))?;
     let Command::Solve(args) = cli.command else { return Err(format!("baseline {name:?}: not a solve")) };
-    crate::solve_cmd::run(&args).map_err(|e| e.to_string())
+    crate::solve_cmd::run_staged(&args).map_err(|e| e.to_string())
+}
+
+/// The committer thread: commits (`output::commit`: fsync, rename, directory sync) each baseline's staged
+/// outputs as they arrive, so that the workers never wait for the disk; returns the baselines whose commit
+/// failed, with the error.
+fn commit_outputs(staged: mpsc::Receiver<(usize, Vec<Staged>)>) -> Vec<(usize, String)> {
+    let mut failed = Vec::new();
+    for (k, files) in staged {
+        if let Err(e) = commit(files) {
+            failed.push((k, e.to_string()));
+        }
+    }
+    failed
 }
 
 /// Runs `rtkwave batch` (module docs): every baseline in parallel, then `batch-summary.json` in the output
@@ -345,7 +364,7 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
     // one after the other while the other thread idled.
     let mut order: Vec<usize> = (0..baselines.len()).collect();
     order.sort_by(|&a, &b| estimated_cost(&baselines[b].1, &dir).total_cmp(&estimated_cost(&baselines[a].1, &dir)));
-    let work = || -> Vec<BaselineResult> {
+    let work = |to_commit: &mpsc::Sender<(usize, Vec<Staged>)>| -> Vec<BaselineResult> {
         let next = AtomicUsize::new(0);
         let slots: Vec<Mutex<Option<BaselineResult>>> = baselines.iter().map(|_| Mutex::new(None)).collect();
         rayon::scope(|s| {
@@ -354,7 +373,11 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
                     let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
                     let (name, spec) = &baselines[k];
                     let t0 = Instant::now();
-                    let summary = solve_one(name, spec, &dir, &out_dir);
+                    let summary = solve_one(name, spec, &dir, &out_dir).map(|(summary, staged)| {
+                        // A closed channel (the committer gone) drops the staged files: reported below.
+                        let _ = to_commit.send((k, staged));
+                        summary
+                    });
                     let r = BaselineResult { name: name.clone(), summary, wall_s: t0.elapsed().as_secs_f64() };
                     if let Ok(mut slot) = slots[k].lock() {
                         *slot = Some(r);
@@ -375,16 +398,33 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
             .collect()
     };
     let t0 = Instant::now();
-    let (results, threads) = match args.threads {
-        Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new()
+    let pool = match args.threads {
+        Some(n) => Some(
+            rayon::ThreadPoolBuilder::new()
                 .num_threads(n.max(1))
                 .build()
-                .map_err(|e| Error::Argument(format!("--threads {n}: {e}")))?;
-            (pool.install(work), n.max(1))
-        }
-        None => (work(), rayon::current_num_threads()),
+                .map_err(|e| Error::Argument(format!("--threads {n}: {e}")))?,
+        ),
+        None => None,
     };
+    let (mut results, threads, failed) = std::thread::scope(|scope| {
+        let (to_commit, staged) = mpsc::channel();
+        let committer = scope.spawn(move || commit_outputs(staged));
+        let (results, threads) = match &pool {
+            Some(p) => (p.install(|| work(&to_commit)), p.current_num_threads()),
+            None => (work(&to_commit), rayon::current_num_threads()),
+        };
+        drop(to_commit);
+        let failed = committer.join().unwrap_or_else(|_| vec![(usize::MAX, "the output committer stopped".into())]);
+        (results, threads, failed)
+    });
+    for (k, e) in failed {
+        for (i, r) in results.iter_mut().enumerate() {
+            if (k == i || k == usize::MAX) && r.summary.is_ok() {
+                r.summary = Err(format!("baseline {:?}: {e}", r.name));
+            }
+        }
+    }
     let run = BatchRun { results, wall_s: t0.elapsed().as_secs_f64(), threads, out_dir: out_dir.clone() };
     write_atomic(&out_dir.join("batch-summary.json"), run.to_json().as_bytes())?;
     Ok(run)

@@ -653,7 +653,7 @@ impl Engine {
                 innovation -= o.wavelength_m * (x[si] - x[ri]);
                 cols = Some((si, ri));
                 // A huge phase innovation on an ambiguity already known to better than a cycle is an outlier.
-                let (_, var_s) = state.ambiguity_cycles(ambiguity_key(o.pair.sat, o.pair.freq)).unwrap_or((0.0, 0.0));
+                let var_s = state.covariance()[(si, si)];
                 if innovation.abs() > MAX_PHASE_INNOVATION_M && var_s < 1.0 {
                     self.solution.rejected += 1;
                     continue;
@@ -679,14 +679,35 @@ impl Engine {
         // R = D Q_SD Dᵀ of the rows used (symmetric: the lower triangle, mirrored), plus the code weighting's
         // inflation on the diagonal.
         let (dd, rows, inflation) = (&self.dd, &self.used_rows, &self.inflation_m2);
-        self.model.set_r_with(|a, b| {
+        let mut cov = |a: usize, b: usize| {
             let v = dd.cov(rows[a], rows[b]);
             if a == b {
                 v + inflation[rows[a]]
             } else {
                 v
             }
-        });
+        };
+        // R is zero between DD groups (`DdEpoch::covariance_m2`: one block per carrier and kind), and the rows
+        // of a group are consecutive model rows (`used_rows` ascends; groups come in `obs` order): one block
+        // per group, 144 instead of 528 evaluated pairs on an L1 + L2 epoch, the same R. Any other layout
+        // takes the full fill.
+        let mut k0 = 0;
+        for g in &dd.groups {
+            if rows.get(k0).is_some_and(|&i| i < g.start) {
+                break;
+            }
+            let mut k1 = k0;
+            while rows.get(k1).is_some_and(|&i| i < g.start + g.len) {
+                k1 += 1;
+            }
+            if k1 > k0 {
+                self.model.set_r_block_with(k0..k1, &mut cov)?;
+            }
+            k0 = k1;
+        }
+        if k0 != rows.len() {
+            self.model.set_r_with(cov);
+        }
         self.filter.update(state, &self.model)?;
         Ok(())
     }

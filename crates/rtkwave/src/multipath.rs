@@ -8,6 +8,7 @@
 //! engines lose every series at a reference change). A series restarts after a cycle slip on its satellite
 //! (phase only) or a gap of one epoch or more.
 
+use std::cell::Cell;
 use std::collections::VecDeque;
 
 use crate::config::MultipathConfig;
@@ -57,6 +58,10 @@ pub struct MultipathCorrector {
     spare: Vec<Series>,
     epoch: u64,
     scratch: Vec<(u64, f64)>,
+    /// Where the next lookup looks first: the series after the one found last. The engine pushes the pairs in
+    /// the same order at every epoch, and the series are in the order they were first pushed, so the lookup is
+    /// one key comparison instead of a scan in steady state.
+    lookup_hint: Cell<usize>,
 }
 
 /// Parses the configured threshold rule name.
@@ -114,6 +119,7 @@ impl MultipathCorrector {
             spare,
             epoch: 0,
             scratch: Vec::with_capacity(256),
+            lookup_hint: Cell::new(0),
         })
     }
 
@@ -171,7 +177,7 @@ impl MultipathCorrector {
     pub fn push(&mut self, key: SeriesKey, reference: SatId, residual_m: f64, slip: bool) -> f64 {
         let _ = reference;
         let epoch = self.epoch;
-        let idx = match self.series.iter().position(|s| s.key == key) {
+        let idx = match self.find(key) {
             Some(i) => i,
             None => {
                 if let Some(mut s) = self.spare.pop() {
@@ -234,11 +240,23 @@ impl MultipathCorrector {
     /// The correction for this epoch from the estimate made at the previous one (zero-order hold), m: 0 when the
     /// series was not fed at the previous epoch (float epoch, gap, new pair) or its window is not full yet.
     pub fn held_correction(&self, key: SeriesKey) -> f64 {
-        self.series
-            .iter()
-            .find(|s| s.key == key)
+        self.find(key)
+            .map(|i| &self.series[i])
             .filter(|s| s.last_epoch + 1 == self.epoch)
             .map_or(0.0, |s| s.last_estimate_m)
+    }
+
+    /// The index of `key`'s series: the hinted one first (see `lookup_hint`), else a scan.
+    fn find(&self, key: SeriesKey) -> Option<usize> {
+        let hint = self.lookup_hint.get();
+        let found = match self.series.get(hint) {
+            Some(s) if s.key == key => Some(hint),
+            _ => self.series.iter().position(|s| s.key == key),
+        };
+        if let Some(i) = found {
+            self.lookup_hint.set(i + 1);
+        }
+        found
     }
 
     /// Ends the epoch: series not seen for longer than a window are dropped.

@@ -9,7 +9,7 @@
 use crate::cli::parse_ecef;
 use crate::config::{Config, Freq, Mode, MultipathMethod};
 use crate::engine::{Engine, EpochSolution};
-use crate::output::write_atomic;
+use crate::output::{commit, stage, Staged};
 use crate::pos::{self, PosRecord, Quality};
 use crate::solve_summary::{SolveSummary, SummaryBuilder};
 use crate::truth::Truth;
@@ -438,7 +438,17 @@ fn display(p: &Path) -> String {
 
 /// Runs `rtkwave solve` (module docs).
 pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
-    run_with_inputs(args).map(|(summary, _inputs)| summary)
+    let (summary, _inputs, staged) = run_with_inputs(args)?;
+    commit(staged)?;
+    Ok(summary)
+}
+
+/// [`run`] with the outputs staged (`output::stage`) rather than in place: the caller commits them
+/// (`output::commit`), e.g. on another thread, as `rtkwave batch` does so that its workers do not wait for
+/// the disk.
+pub fn run_staged(args: &SolveArgs) -> Result<(SolveSummary, Vec<Staged>), Error> {
+    let (summary, _inputs, staged) = run_with_inputs(args)?;
+    Ok((summary, staged))
 }
 
 /// [`run`] for a process that exits right after it (the `rtkwave solve` binary): the parsed input — two
@@ -446,13 +456,14 @@ pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
 /// being freed one allocation at a time (≈ 3 % of the CPU of a 1 h L1+L2 run). Outputs are written and
 /// closed before it returns, as with [`run`].
 pub fn run_for_exit(args: &SolveArgs) -> Result<SolveSummary, Error> {
-    run_with_inputs(args).map(|(summary, inputs)| {
-        std::mem::forget(inputs);
-        summary
-    })
+    let (summary, inputs, staged) = run_with_inputs(args)?;
+    std::mem::forget(inputs);
+    commit(staged)?;
+    Ok(summary)
 }
 
-fn run_with_inputs(args: &SolveArgs) -> Result<(SolveSummary, SolveInputs), Error> {
+/// The run, its inputs and its outputs staged (not yet committed).
+fn run_with_inputs(args: &SolveArgs) -> Result<(SolveSummary, SolveInputs, Vec<Staged>), Error> {
     let cfg = args.config()?;
     let inputs = load_inputs(args)?;
     let files = [display(&args.run.rover), display(&args.run.base), display(&args.run.nav)];
@@ -478,12 +489,12 @@ fn run_with_inputs(args: &SolveArgs) -> Result<(SolveSummary, SolveInputs), Erro
         }),
     ];
     options.extend(cfg.echo());
-    write_atomic(&args.out, pos_text(&options, &result.records).as_bytes())?;
+    let mut staged = vec![stage(&args.out, pos_text(&options, &result.records).as_bytes())?];
     if let Some(p) = &args.summary {
-        write_atomic(p, result.summary.to_json().as_bytes())?;
+        staged.push(stage(p, result.summary.to_json().as_bytes())?);
     }
     if let (Some(d), Some(p)) = (diag, &args.diag) {
-        write_atomic(p, d.finish().as_bytes())?;
+        staged.push(stage(p, d.finish().as_bytes())?);
     }
-    Ok((result.summary, inputs))
+    Ok((result.summary, inputs, staged))
 }
