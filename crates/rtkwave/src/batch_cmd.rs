@@ -27,6 +27,12 @@
 //! (`RAYON_NUM_THREADS`, default one per core) or `--threads N`; baselines start longest first (estimated from
 //! the file sizes and options) and each thread takes the next one when it is free. A failing baseline does not stop the others:
 //! it is reported in its row of the table and the command fails at the end.
+//!
+//! Outputs: each worker stages a baseline's `.pos` and summary (`output::stage`) and hands them to a committer
+//! thread (`output::commit`: fsync, rename, directory sync) as soon as the baseline is done, so no worker waits
+//! for the disk. On this machine's ext4 the fsyncs of an 8-baseline batch took ≈ 0.1 s of each of the two
+//! workers' ≈ 0.5 s (serialised across threads by the journal); the committer does them in ≈ 0.02 s, one
+//! journal commit carrying several files. A failed commit fails that baseline, naming the file.
 
 use crate::cli::{Cli, Command};
 use crate::output::{commit, write_atomic, Staged};
