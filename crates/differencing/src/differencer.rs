@@ -33,6 +33,16 @@
 //! UPC `.pos`/`.json` of `rtkwave solve` are byte-identical); 16.6 k → 16.9 k instructions per epoch for both
 //! receivers (callgrind, UPC L1+L2 Standard), less wall time (criterion `dd_form_upc_broadcast_L1+L2_cached`
 //! and the engine epoch: see `rtkwave_orbit::spp`'s module docs).
+//!
+//! Session 4 (callgrind, `rtkwave solve` UPC L1+L2 Standard, 3600 epochs, per epoch, DD formation inlined into
+//! the engine): 54.1 k → 38.4 k instructions. The common observables by a plan per pair of receiver signal
+//! lists ([`crate::obs_scan::PairPlan`]: 9.0 k → 0.4 k), the slip detector's O(1) partner lookups and skipped
+//! medians ([`crate::slip`]: 9.6 k → 5.6 k), the emission clock and state with one table lookup
+//! ([`SatelliteSource::emission_selected`]), the noise model's sin(e) from the line of sight (no `sin`), the SD
+//! model kept for the DDs, the Sagnac iteration to a 10⁻¹² s bound ([`crate::geometry`]: two passes instead of
+//! three) and the emission times without `f64::round`'s library call (`rtkwave_orbit::broadcast::add_seconds`).
+//! The UPC `.pos` are byte-identical with these changes but for the Sagnac bound, which moves nothing but two
+//! ratios' last printed digit.
 
 use rtkwave_core::{Ecef, EpochFlag, ObsCode, ObsEpoch, SatId, SatObs};
 

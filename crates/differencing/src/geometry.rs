@@ -203,7 +203,7 @@ pub fn emitted<S: SatelliteSource + ?Sized>(
     if !pseudorange_m.is_finite() || pseudorange_m <= 0.0 {
         return None;
     }
-    let t0 = t_tag.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
+    let t0 = rtkwave_orbit::broadcast::add_seconds(t_tag, -pseudorange_m / SPEED_OF_LIGHT_M_S);
     let (t_tx, st) = source.emission_selected(sat, t0, t_select)?;
     Some(SatGeometry {
         sat,

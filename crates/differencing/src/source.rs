@@ -40,7 +40,7 @@ pub trait SatelliteSource {
     /// ([`SatelliteSource::state_selected`]); `(t_tx, state)`. A source that can look the satellite up once for
     /// both overrides it with the same values.
     fn emission_selected(&self, sat: SatId, t_sv: GpsTime, t_select: GpsTime) -> Option<(GpsTime, SatState)> {
-        let t_tx = t_sv.add_s(-self.clock_selected(sat, t_sv, t_select)?);
+        let t_tx = rtkwave_orbit::broadcast::add_seconds(t_sv, -self.clock_selected(sat, t_sv, t_select)?);
         Some((t_tx, self.state_selected(sat, t_tx, t_select)?))
     }
 }
@@ -106,7 +106,7 @@ impl SatelliteSource for CachedEphemerides<'_> {
             Some(c) => c,
             None => self.store.clock_selected(sat, t_sv, t_select)?,
         };
-        let t_tx = t_sv.add_s(-clock_s);
+        let t_tx = rtkwave_orbit::broadcast::add_seconds(t_sv, -clock_s);
         let state = match entry.and_then(|e| e.state_at(t_tx)) {
             Some(s) => s,
             None => self.store.state_selected(sat, t_tx, t_select)?,

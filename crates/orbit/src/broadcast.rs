@@ -119,6 +119,28 @@ pub fn seconds_between(a: GpsTime, b: GpsTime) -> f64 {
     (a.nanos() - b.nanos()) as f64 / 1e9
 }
 
+/// `t.add_s(dt_s)`, the same value (the nanoseconds rounded half away from zero), without the library call of
+/// `f64::round`: below 2⁵² ns the fraction x − trunc(x) is exact, so comparing it with ±½ rounds as `round`
+/// does; larger, non-finite or NaN arguments go to `add_s` itself. Emission times take several per satellite
+/// and epoch (≈ 20 instructions saved each).
+#[inline]
+pub fn add_seconds(t: GpsTime, dt_s: f64) -> GpsTime {
+    let x = dt_s * 1e9;
+    if x.is_nan() || x.abs() >= 4.0e15 {
+        return t.add_s(dt_s);
+    }
+    let i = x as i64;
+    let frac = x - i as f64;
+    let ns = if frac >= 0.5 {
+        i + 1
+    } else if frac <= -0.5 {
+        i - 1
+    } else {
+        i
+    };
+    GpsTime::from_nanos(t.nanos() + ns)
+}
+
 /// Checks that the record can describe an elliptic orbit at all.
 pub fn validate(eph: &GpsEphemeris) -> Result<(), OrbitError> {
     let bad = |what| Err(OrbitError::InvalidEphemeris { sat: eph.sat, toe: eph.toe, what });
@@ -469,6 +491,31 @@ mod tests {
             assert!((c - c0).abs() <= 2.0 * f64::EPSILON, "cos({theta:e})");
         }
         assert_eq!(step_sin_cos(0.5), 0.5f64.sin_cos());
+    }
+
+    /// `add_seconds` is `add_s`, nanosecond for nanosecond: random and half-way arguments of both signs, tiny,
+    /// large (the `add_s` path) and NaN.
+    #[test]
+    fn add_seconds_is_add_s() {
+        let t = GpsTime::from_week_tow(1575, 363_600.0);
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let mut cases = vec![0.0, -0.0, 0.5e-9, -0.5e-9, 1.5e-9, -2.5e-9, 4e6, -4e6, 1e7, f64::NAN];
+        for _ in 0..200_000 {
+            let r = next();
+            let scale = [1e-9, 1e-6, 1e-3, 0.08, 1.0, 1e3, 1e6][(r % 7) as usize];
+            let v = ((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * scale;
+            cases.push(v);
+            cases.push(((r >> 20) % 2_000_000) as f64 * 0.5e-9 - 0.5e-3);
+        }
+        for v in cases {
+            assert_eq!(add_seconds(t, v), t.add_s(v), "{v:e}");
+        }
     }
 
     #[test]

@@ -55,10 +55,10 @@ pub fn emission_time_with<E>(
     pseudorange_m: f64,
     mut clock_s: impl FnMut(GpsTime) -> Result<f64, E>,
 ) -> Result<GpsTime, E> {
-    let t_sv = t_rx.add_s(-pseudorange_m / SPEED_OF_LIGHT_M_S);
+    let t_sv = broadcast::add_seconds(t_rx, -pseudorange_m / SPEED_OF_LIGHT_M_S);
     let mut t = t_sv;
     for _ in 0..EMISSION_PASSES {
-        let next = t_sv.add_s(-clock_s(t)?);
+        let next = broadcast::add_seconds(t_sv, -clock_s(t)?);
         if next == t {
             // A fixed point of the (1 ns resolution) time: further passes would repeat this very value.
             break;

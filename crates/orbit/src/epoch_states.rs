@@ -33,7 +33,10 @@
 //!
 //! Two library sin/cos per satellite instead of seven and an atan2 ([`broadcast`]'s module docs: Kepler's
 //! iterates, ν, 2Φ, u and i by exact identities, sin/cos of ω and i₀ kept per record by the store):
-//! 19.4 k → 13.7 k instructions per epoch (callgrind, UPC L1+L2 Standard, 3600 epochs). Not bit-identical
+//! 19.4 k → 13.7 k instructions per epoch (callgrind, UPC L1+L2 Standard, 3600 epochs); → 11.0 k with the record
+//! selections kept per satellite over the interval they hold ([`EphemerisStore::select_stable`], re-selected
+//! about once an hour instead of every epoch; the same records, test `cached_selections_give_the_fresh_tables`)
+//! and the emission instants without `f64::round`'s library call ([`broadcast::add_seconds`]). Not bit-identical
 //! (a few ulps of the unit circle, ≤ 4·10⁻⁸ m against the table as written); the UPC `.pos` of `rtkwave solve`
 //! (L1, L1+L2, Standard and WAV) are identical but for one ratio printed 203.1 instead of 203.2.
 
@@ -176,7 +179,7 @@ impl EpochStates {
                 },
             };
             let Some((eph, c)) = store.selected(&selection) else { continue };
-            let t_ref = epoch.time.add_s(-p_m / SPEED_OF_LIGHT_M_S);
+            let t_ref = broadcast::add_seconds(epoch.time, -p_m / SPEED_OF_LIGHT_M_S);
             // The store's records were validated when it was built.
             let Ok(k) = broadcast::kepler_validated(eph, c, t_ref) else { continue };
             let slot = &mut self.index[obs.sat.prn as usize];
