@@ -51,18 +51,30 @@ pub fn max_normalized_fixed_residual(
     is_phase: impl Fn(usize) -> bool,
 ) -> Option<(f64, usize)> {
     let n = h.ncols().min(x_prior.len()).min(x_fixed.len());
-    let mut worst: Option<(f64, usize)> = None;
-    for (i, &dy) in innovation.iter().enumerate().take(h.nrows().min(r.nrows())) {
-        if !is_phase(i) {
-            continue;
-        }
-        let mut v = dy;
+    let rows = innovation.len().min(h.nrows()).min(r.nrows());
+    worst_normalized(rows, r, is_phase, |i| {
+        let mut v = innovation[i];
         for j in 0..n {
             let hij = h[(i, j)];
             if hij != 0.0 {
                 v -= hij * (x_fixed[j] - x_prior[j]);
             }
         }
+        v
+    })
+}
+
+/// The largest |v_i| / √R_ii over the rows i < `rows` with `is_phase(i)`, `residual(i)` giving v_i (NaN for a
+/// row that cannot be evaluated); infinity at the first row with a non-finite v_i or a non-positive variance.
+fn worst_normalized(
+    rows: usize,
+    r: MatRef<'_, f64>,
+    is_phase: impl Fn(usize) -> bool,
+    residual: impl Fn(usize) -> f64,
+) -> Option<(f64, usize)> {
+    let mut worst: Option<(f64, usize)> = None;
+    for i in (0..rows).filter(|&i| is_phase(i)) {
+        let v = residual(i);
         let var = r[(i, i)];
         if var.is_nan() || var <= 0.0 || !v.is_finite() {
             return Some((f64::INFINITY, i));
@@ -129,26 +141,13 @@ pub fn max_normalized_fixed_residual_sparse(
 ) -> Option<(f64, usize)> {
     let n = h.ncols().min(x_prior.len()).min(x_fixed.len());
     let rows = innovation.len().min(h.nrows()).min(r.nrows()).min(row_columns.len());
-    let mut worst: Option<(f64, usize)> = None;
-    for i in 0..rows {
-        if !is_phase(i) {
-            continue;
-        }
+    worst_normalized(rows, r, is_phase, |i| {
         let cols = &row_columns[i];
         if cols.as_slice().iter().any(|&j| j >= n) {
-            return Some((f64::INFINITY, i));
+            return f64::NAN;
         }
-        let v = fixed_residual(innovation[i], h, i, cols, x_prior, x_fixed);
-        let var = r[(i, i)];
-        if var.is_nan() || var <= 0.0 || !v.is_finite() {
-            return Some((f64::INFINITY, i));
-        }
-        let z = v.abs() / var.sqrt();
-        if worst.is_none_or(|(w, _)| z > w) {
-            worst = Some((z, i));
-        }
-    }
-    worst
+        fixed_residual(innovation[i], h, i, cols, x_prior, x_fixed)
+    })
 }
 
 /// One fixed DD ambiguity remembered by [`FixConfirmation`].
