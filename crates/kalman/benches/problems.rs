@@ -184,13 +184,23 @@ impl EngineProblem {
         Self { kf, base: st.clone(), st, meas, pairs }
     }
 
-    /// Restores the predicted state and fills the model as the engine does (rows, then H, then R by blocks).
+    /// Restores the predicted state and fills the model as the engine does (rows, then H, then R by blocks),
+    /// each row by one `push_dd_row`.
     pub fn fill(&mut self) {
+        self.fill_with(true);
+    }
+
+    /// [`Self::fill`], the rows by `push_dd_row` (`one_call`) or by `push_row` + `set_h` ×3–5.
+    pub fn fill_with(&mut self, one_call: bool) {
         use engine_epoch::{BLOCK, H_AMB, H_POS, M, N, R_BLOCKS, V};
         self.st.clone_from(&self.base);
         let meas = &mut self.meas;
         meas.begin(N).unwrap();
         for i in 0..M {
+            if one_call {
+                meas.push_dd_row(V[i], H_POS[i], H_AMB[i]).unwrap();
+                continue;
+            }
             let row = meas.push_row(V[i]).unwrap();
             for (k, &h) in H_POS[i].iter().enumerate() {
                 meas.set_h(row, k, h).unwrap();

@@ -3,7 +3,7 @@
 //! `valgrind --tool=callgrind target/release/examples/profile update_l1l2 1000`
 //!
 //! Workloads: `update_l1`, `update_l1l2` (and `fill_l1`, `fill_l1l2`: the same without the update), `lambda8`, `lambda16`, `lambda24`, `resolve16`,
-//! and the engine epoch (`benches/engine_epoch.rs`): `engine_fill`, `engine_update` (fill + update),
+//! and the engine epoch (`benches/engine_epoch.rs`): `engine_fill` (rows by `push_dd_row`; `engine_fill_seq`: by `push_row` + `set_h`), `engine_update` (fill + update),
 //! `engine_resolve` (update once, then resolves), `engine_lambda` (LAMBDA alone on that epoch's Q_â), `engine_all` (fill + update + resolve).
 
 #[path = "../benches/problems.rs"]
@@ -41,10 +41,11 @@ fn main() {
             let (mut kf, st, pairs) = resolve_problem();
             Box::new(move || kf.resolve(&st, &pairs).unwrap().ratio)
         }
-        "engine_fill" => {
+        "engine_fill" | "engine_fill_seq" => {
             let mut e = EngineProblem::new();
+            let one_call = which == "engine_fill";
             Box::new(move || {
-                e.fill();
+                e.fill_with(one_call);
                 e.meas.rows() as f64
             })
         }

@@ -25,7 +25,11 @@
 //!
 //! The model records, per row, the columns written through [`MeasurementModel::set_h`] and
 //! [`MeasurementModel::push_double_difference`] (up to 8 per row, columns ascending), so the update visits
-//! only those entries (see `sparse`). A row with more columns, or every row once [`MeasurementModel::h_mut`]
+//! only those entries (see `sparse`). [`MeasurementModel::push_dd_row`] writes a whole DD row (innovation,
+//! the 3 geometry entries, the two ambiguity entries) and its pattern in one call, with the state and errors
+//! of `push_row` + `set_h` ×3–5 (tested against that sequence): the engine epoch's H fill
+//! (`examples/profile engine_fill` vs `engine_fill_seq`, 24 rows, callgrind) 8.3k → 1.6k instructions
+//! (push_row 2.0k + set_h/record 6.3k → push_dd_row inlined, ≈ 67 per row). A row with more columns, or every row once [`MeasurementModel::h_mut`]
 //! has handed out a mutable view, is scanned in full instead: the result is the same either way.
 
 use faer::{MatMut, MatRef};
@@ -116,6 +120,7 @@ impl MeasurementModel {
 
     /// Appends a row with the given innovation (observed − computed) and an all-zero H row; returns its index.
     /// The new row and column of R are zeroed.
+    #[inline]
     pub fn push_row(&mut self, innovation: f64) -> Result<usize> {
         if self.m >= self.h.rows_max() {
             return Err(KalmanError::CapacityExceeded {
@@ -144,6 +149,87 @@ impl MeasurementModel {
         }
         self.row_nnz[i] = 0;
         // The new row and column of R are already zero (see `begin`).
+        Ok(i)
+    }
+
+    /// Appends one row of a double difference in one call: innovation `innovation_m`, H = `design` on the
+    /// position columns 0..3 and, for carrier phase, `ambiguity = Some((col_s, value_s, col_r, value_r))`
+    /// (the satellite's and the reference's single-difference ambiguity columns with +λ and −λ); returns the
+    /// row index.
+    ///
+    /// The model is left exactly as by [`Self::push_row`]`(innovation_m)` followed by
+    /// [`Self::set_h`]`(row, k, design[k])` for k = 0, 1, 2 and then `set_h(row, col_s, value_s)`,
+    /// `set_h(row, col_r, value_r)`: the same H, recorded columns, innovation and, for bad columns, the same
+    /// error with the same partial row (tested against that sequence). The common case (n ≥ 3, two distinct
+    /// ambiguity columns in 3..n) is validated once and written in one go: the columns 0, 1, 2, min, max
+    /// recorded directly instead of five ascending-insertion `record` calls behind five index checks; any
+    /// other input takes the call sequence itself.
+    #[inline]
+    pub fn push_dd_row(
+        &mut self,
+        innovation_m: f64,
+        design: [f64; 3],
+        ambiguity: Option<(usize, f64, usize, f64)>,
+    ) -> Result<usize> {
+        let n = self.n;
+        let fast = n >= 3
+            && match ambiguity {
+                None => true,
+                Some((cs, _, cr, _)) => cs >= 3 && cr >= 3 && cs < n && cr < n && cs != cr,
+            };
+        if !fast {
+            let i = self.push_row(innovation_m)?;
+            for (k, &v) in design.iter().enumerate() {
+                self.set_h(i, k, v)?;
+            }
+            if let Some((cs, vs, cr, vr)) = ambiguity {
+                self.set_h(i, cs, vs)?;
+                self.set_h(i, cr, vr)?;
+            }
+            return Ok(i);
+        }
+        // `push_row`, inlined (the same checks and clearing).
+        let stride = self.h.rows_max();
+        if self.m >= stride {
+            return Err(KalmanError::CapacityExceeded {
+                what: "measurements",
+                capacity: stride,
+                requested: self.m + 1,
+            });
+        }
+        let i = self.m;
+        self.m += 1;
+        self.innovation[i] = innovation_m;
+        let hd = self.h.as_mut_slice();
+        let slots = &mut self.row_cols[i * ROW_PATTERN_MAX..(i + 1) * ROW_PATTERN_MAX];
+        match self.row_nnz[i] {
+            ROW_DENSE => {
+                for v in hd.iter_mut().skip(i).step_by(stride) {
+                    *v = 0.0;
+                }
+            }
+            k => {
+                for &c in &slots[..usize::from(k).min(ROW_PATTERN_MAX)] {
+                    hd[i + c as usize * stride] = 0.0;
+                }
+            }
+        }
+        // In bounds: i < rows_max = stride and every column < n ≤ cols_max (checked in `begin`).
+        hd[i] = design[0];
+        hd[i + stride] = design[1];
+        hd[i + 2 * stride] = design[2];
+        slots[..3].copy_from_slice(&[0, 1, 2]);
+        match ambiguity {
+            None => self.row_nnz[i] = 3,
+            Some((cs, vs, cr, vr)) => {
+                hd[i + cs * stride] = vs;
+                hd[i + cr * stride] = vr;
+                let (lo, hi) = if cs < cr { (cs, cr) } else { (cr, cs) };
+                slots[3] = lo as u32;
+                slots[4] = hi as u32;
+                self.row_nnz[i] = 5;
+            }
+        }
         Ok(i)
     }
 
@@ -409,4 +495,81 @@ pub(crate) fn block_end(last: &[usize], s: usize) -> usize {
         j += 1;
     }
     e.min(last.len() - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// m, n, innovation, H, R (bits), row_nnz, row_cols, r_last.
+    type Snapshot = (usize, usize, Vec<u64>, Vec<u64>, Vec<u64>, Vec<u8>, Vec<u32>, Vec<usize>);
+
+    /// Every field of the model, floats by their bits.
+    fn snapshot(m: &MeasurementModel) -> Snapshot {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (
+            m.m,
+            m.n,
+            bits(&m.innovation),
+            bits(m.h.as_slice()),
+            bits(m.r.as_slice()),
+            m.row_nnz.clone(),
+            m.row_cols.clone(),
+            m.r_last.clone(),
+        )
+    }
+
+    /// `push_dd_row` against `push_row` + `set_h` ×3–5, on epochs of random size (n = 0..=10 states, up to 7
+    /// rows into room for 6: capacity errors), columns drawn from 0..12 (out of range, below 3, equal, in
+    /// either order), rows reused across epochs with other patterns and after `h_mut` (dense rows): the same
+    /// result (index or error) and the same state, bit for bit, after every call.
+    #[test]
+    fn push_dd_row_matches_push_row_and_set_h() {
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move |k: u64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed % k
+        };
+        let (mut a, mut b) = (MeasurementModel::with_capacity(6, 10), MeasurementModel::with_capacity(6, 10));
+        let (mut fast, mut slow_ok, mut errors) = (0, 0, 0);
+        for epoch in 0..3000 {
+            let n = if next(4) == 0 { next(11) as usize } else { 6 + next(5) as usize };
+            assert_eq!(format!("{:?}", a.begin(n)), format!("{:?}", b.begin(n)));
+            for _ in 0..next(8) {
+                let innovation = next(1000) as f64 * 0.013 - 6.0;
+                let design = [next(100) as f64 * 0.01 - 0.5, next(100) as f64 * 0.01 - 0.5, -0.25];
+                let amb = if next(3) == 0 {
+                    None
+                } else {
+                    let lam = 0.19 + next(3) as f64 * 0.02;
+                    Some((next(12) as usize, lam, next(12) as usize, -lam))
+                };
+                let ra = a.push_dd_row(innovation, design, amb);
+                let rb = (|| {
+                    let i = b.push_row(innovation)?;
+                    for (k, &v) in design.iter().enumerate() {
+                        b.set_h(i, k, v)?;
+                    }
+                    if let Some((cs, vs, cr, vr)) = amb {
+                        b.set_h(i, cs, vs)?;
+                        b.set_h(i, cr, vr)?;
+                    }
+                    Ok::<usize, KalmanError>(i)
+                })();
+                assert_eq!(format!("{ra:?}"), format!("{rb:?}"), "epoch {epoch}");
+                assert!(snapshot(&a) == snapshot(&b), "epoch {epoch}: state differs after {amb:?}, n = {n}");
+                match ra {
+                    Err(_) => errors += 1,
+                    Ok(_) if n >= 3 && amb.is_none_or(|(s, _, r, _)| s >= 3 && r >= 3 && s != r) => fast += 1,
+                    Ok(_) => slow_ok += 1,
+                }
+            }
+            if next(10) == 0 {
+                let _ = (a.h_mut(), b.h_mut());
+            }
+        }
+        assert!(fast > 1000 && slow_ok > 50 && errors > 1000, "{fast} {slow_ok} {errors}");
+    }
 }
