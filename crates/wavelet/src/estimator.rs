@@ -139,6 +139,7 @@
 //! strided band read.
 
 use crate::circular_dwt::CircularDwt;
+use crate::default_form::DefaultForm;
 use crate::error::WaveletError;
 use crate::lambda_bound::{median_floor, median_per_lambda};
 use crate::mode::Mode;
@@ -273,6 +274,9 @@ pub struct SlidingEstimator {
     /// Whether the CPU has AVX2 ([`SlidingEstimator::push`] then runs a build of itself for it).
     #[cfg(target_arch = "x86_64")]
     avx2: bool,
+    /// Whether [`SlidingEstimator::push`] runs the code specialised to the default configuration
+    /// (`default_form`; the rank-1 path with `form` set).
+    specialised: bool,
 }
 
 /// The forward transform and medians of [`SlidingEstimator::push`].
@@ -287,7 +291,7 @@ enum Fast {
     Streams { sliding: SlidingDwt, mad: RunningMad },
     /// Periodisation with `2^L | τ`: rank-1 updated bands ([`Rank1Dwt`]), medians around the last ones
     /// ([`PivotMedian`]).
-    Rank1 { r1: Rank1Dwt, medians: PivotMedian },
+    Rank1 { r1: Rank1Dwt, medians: PivotMedian, form: Option<DefaultForm> },
 }
 
 impl SlidingEstimator {
@@ -303,6 +307,24 @@ impl SlidingEstimator {
     /// [`FastPath::RankOne`]).
     pub fn new_exact(config: EstimatorConfig) -> Result<Self, WaveletError> {
         Self::build(config, false)
+    }
+
+    /// As [`SlidingEstimator::new`], but never with the code specialised to the default configuration
+    /// (`default_form`): the generic rank-1 path the specialised one is tested against (same bits).
+    #[doc(hidden)]
+    pub fn new_unspecialised(config: EstimatorConfig) -> Result<Self, WaveletError> {
+        let mut e = Self::build(config, true)?;
+        if let Fast::Rank1 { form, .. } = &mut e.fast {
+            *form = None;
+        }
+        e.specialised = false;
+        Ok(e)
+    }
+
+    /// Whether [`SlidingEstimator::push`] runs the code specialised to the default configuration (rbio3.5,
+    /// τ = 64, 4 levels, periodization, level-dependent MAD thresholds; the same bits as the generic path).
+    pub fn is_specialised(&self) -> bool {
+        self.specialised
     }
 
     /// The fast path [`SlidingEstimator::push`] uses.
@@ -342,7 +364,12 @@ impl SlidingEstimator {
                 if 4 * ks.len() < plan.approx().len() {
                     r1.approx_only(ks);
                 }
-                Fast::Rank1 { r1, medians: PivotMedian::new(mad_levels, longest) }
+                // the default configuration's shape: the specialised form (`default_form`)
+                let level_dependent = config.rule.sigma == NoiseSigma::Mad
+                    && config.rule.scope == ThresholdScope::LevelDependent
+                    && plan.levels() == 4;
+                let form = if level_dependent { DefaultForm::new(&r1, &point) } else { None };
+                Fast::Rank1 { r1, medians: PivotMedian::new(mad_levels, longest), form }
             }
             (None, Some(circ)) => {
                 let interiors: Vec<_> = (1..=mad_levels).map(|l| circ.detail_interior(l)).collect();
@@ -354,7 +381,9 @@ impl SlidingEstimator {
                 Fast::Streams { sliding, mad: RunningMad::new(&interiors, &lens) }
             }
         };
+        let specialised = matches!(fast, Fast::Rank1 { form: Some(_), .. });
         Ok(SlidingEstimator {
+            specialised,
             window: config.window,
             estimator_mode: config.estimator_mode,
             extrapolation: config.extrapolation,
@@ -421,7 +450,10 @@ impl SlidingEstimator {
             // SAFETY: the CPU supports AVX2 (checked in `new`).
             return unsafe { self.push_avx2(sample) };
         }
-        self.push_with(sample, Self::estimate_point)
+        if self.specialised {
+            return self.push_with::<true>(sample, Self::estimate_point_fixed);
+        }
+        self.push_with::<false>(sample, Self::estimate_point)
     }
 
     /// [`SlidingEstimator::push`] compiled for AVX2, so that the helpers (band reads, medians, point form)
@@ -430,7 +462,10 @@ impl SlidingEstimator {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn push_avx2(&mut self, sample: f64) -> Option<f64> {
-        self.push_with(sample, Self::estimate_point)
+        if self.specialised {
+            return self.push_with::<true>(sample, Self::estimate_point_fixed);
+        }
+        self.push_with::<false>(sample, Self::estimate_point)
     }
 
     /// [`SlidingEstimator::push`] computed the long way: [`Dwt::forward`] of the whole window, the threshold rule,
@@ -438,18 +473,18 @@ impl SlidingEstimator {
     /// tested against (`tests/fast_estimate.rs`).
     #[doc(hidden)]
     pub fn push_full_inverse(&mut self, sample: f64) -> Option<f64> {
-        self.push_with(sample, Self::estimate_full)
+        self.push_with::<false>(sample, Self::estimate_full)
     }
 
     #[inline(always)]
-    fn push_with(&mut self, sample: f64, estimate: fn(&mut Self) -> Option<f64>) -> Option<f64> {
+    fn push_with<const FIXED: bool>(&mut self, sample: f64, estimate: fn(&mut Self) -> Option<f64>) -> Option<f64> {
         if !sample.is_finite() {
             self.reset();
             return None;
         }
         match self.estimator_mode {
             EstimatorMode::Paper => {
-                self.store(sample);
+                self.store::<FIXED>(sample);
                 if self.filled < self.window {
                     return None;
                 }
@@ -457,7 +492,7 @@ impl SlidingEstimator {
             }
             EstimatorMode::Causal => {
                 let e = if self.filled == self.window { estimate(self) } else { None };
-                self.store(sample);
+                self.store::<FIXED>(sample);
                 e
             }
         }
@@ -557,13 +592,14 @@ impl SlidingEstimator {
     }
 
     #[inline(always)]
-    fn store(&mut self, sample: f64) {
+    fn store<const FIXED: bool>(&mut self, sample: f64) {
         self.evicted = self.ring[self.head];
         self.ring[self.head] = sample;
         self.ring[self.head + self.window] = sample;
         match &mut self.fast {
             Fast::Circular { circ, .. } => circ.push(sample),
             Fast::Streams { sliding, .. } => sliding.push(sample),
+            Fast::Rank1 { r1, .. } if FIXED => r1.push_fixed(sample),
             Fast::Rank1 { r1, .. } => r1.push(sample),
         }
         self.head += 1;
@@ -581,7 +617,7 @@ impl SlidingEstimator {
         let (n, levels, kind) = (self.window, self.plan.levels(), self.rule.kind);
         let (circ, mad) = match &mut self.fast {
             Fast::Circular { circ, mad } => (circ, mad),
-            Fast::Rank1 { r1, medians } => {
+            Fast::Rank1 { r1, medians, .. } => {
                 r1.forward();
                 let start = r1.window_start();
                 self.pending = 0;
@@ -679,6 +715,30 @@ impl SlidingEstimator {
         self.plan_current = false;
         self.recon_valid = false;
         Some(self.point.evaluate_shrunk_with(circ.approx(), |l| circ.detail(l), &self.lambdas, kind))
+    }
+
+    /// [`SlidingEstimator::estimate_point`] specialised to the default configuration (`default_form`; the
+    /// rank-1 path with its form set, as chosen in `build`): the same values, bit for bit.
+    #[inline(always)]
+    fn estimate_point_fixed(&mut self) -> Option<f64> {
+        let Fast::Rank1 { r1, medians, form: Some(form) } = &mut self.fast else { return self.estimate_point() };
+        r1.forward_fixed();
+        let start = r1.window_start();
+        let e =
+            form.evaluate(r1, medians, self.factor, self.median_per_lambda, self.rule.kind, start, &mut self.lambdas)?;
+        self.pending = e.pending;
+        let count_finest = r1.detail(1).len();
+        self.last = Some(ShrinkSummary {
+            sigma_finest: e.sigma_finest,
+            lambda_finest: e.lambda_finest,
+            zeroed_finest: 0,
+            count_finest,
+        });
+        self.summary_lazy = true;
+        self.shrunk = false;
+        self.plan_current = false;
+        self.recon_valid = false;
+        Some(e.estimate)
     }
 
     /// The reference: [`Dwt::forward`] of the whole window, [`shrink`], the whole inverse.

@@ -40,6 +40,7 @@
 //! ```
 
 mod circular_dwt;
+mod default_form;
 pub mod denoise;
 pub mod dwt;
 pub mod error;

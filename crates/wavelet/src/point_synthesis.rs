@@ -152,6 +152,17 @@ impl PointSynthesis {
         weights.iter().map(|&(i, _)| at(c, rot, i).abs()).fold(0.0, |m, v| if v > m { v } else { m })
     }
 
+    /// The `(index, weight)` terms of the coarsest approximation, in the order of the sums.
+    pub(crate) fn approx_terms(&self) -> &[(usize, f64)] {
+        &self.approx
+    }
+
+    /// The `(index, weight)` terms of detail level `level` (1 = finest; empty beyond the depth), in the order
+    /// of the sums.
+    pub(crate) fn detail_terms(&self, level: usize) -> &[(usize, f64)] {
+        level.checked_sub(1).and_then(|li| self.details.get(li)).map_or(&[], Vec::as_slice)
+    }
+
     /// Indices of the coarsest approximation the form reads (ascending).
     pub(crate) fn approx_indices(&self) -> impl Iterator<Item = usize> + '_ {
         self.approx.iter().map(|&(i, _)| i)

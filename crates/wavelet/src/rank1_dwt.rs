@@ -144,6 +144,56 @@ impl Band {
     }
 }
 
+impl Band {
+    /// [`Band::add`] for an update of exactly `L` values (`g.len() == L`) in a ring of [`FIXED_N`]: the same
+    /// multiply-adds in the same order, fully unrolled.
+    #[inline(always)]
+    fn add_fixed<const L: usize>(&mut self, p: usize, delta: f64) {
+        let mut u0 = p + self.lo;
+        if u0 >= FIXED_N {
+            u0 -= FIXED_N;
+        }
+        let (Some(v), Some(g)) = (self.buf.get_mut(u0..u0 + L), self.g.get(..L)) else { return };
+        let (Ok(v), Ok(g)) = (<&mut [f64; L]>::try_from(v), <&[f64; L]>::try_from(g)) else { return };
+        for i in 0..L {
+            v[i] += delta * g[i];
+        }
+    }
+
+    /// [`Band::gather`] of `M` coefficients at stride `S` in a ring of [`FIXED_N`] (the same additions).
+    #[inline(always)]
+    fn gather_fixed<const S: usize, const M: usize>(&mut self, p: usize) {
+        let mut b = p + self.offset;
+        if b >= FIXED_N {
+            b -= FIXED_N;
+        }
+        let (r, rot) = (b % S, b / S);
+        self.rot = rot;
+        #[cfg(target_arch = "x86_64")]
+        if S == 2 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 detected (the function checks its reads against the buffer's length).
+            unsafe { gather_avx2(&mut self.coeffs, &self.buf, r, FIXED_N, S) };
+            return;
+        }
+        let span = S * (M - 1) + 1;
+        let (Some(lo), Some(hi), Some(c)) =
+            (self.buf.get(r..r + span), self.buf.get(FIXED_N + r..FIXED_N + r + span), self.coeffs.get_mut(..M))
+        else {
+            return;
+        };
+        for i in 0..M {
+            c[i] = lo[S * i] + hi[S * i];
+        }
+    }
+}
+
+/// The shape [`Rank1Dwt::push_fixed`] and [`Rank1Dwt::forward_fixed`] are compiled for: the default
+/// configuration (rbio3.5, τ = 64, 4 levels): N = 64, update lengths 12, 28, 56, 64, 48 (the supports 12, 26,
+/// 54, 64, 46 rounded up to 4) and strides 2, 4, 8, 16, 16 of the bands of levels 1–4 and the approximation.
+pub(crate) const FIXED_N: usize = 64;
+const FIXED_UPDATE: [usize; 5] = [12, 28, 56, 64, 48];
+const FIXED_STRIDE: [usize; 5] = [2, 4, 8, 16, 16];
+
 /// The rank-1 update of every band.
 #[inline(always)]
 fn add_all(bands: &mut [Band], p: usize, delta: f64) {
@@ -322,6 +372,66 @@ impl Rank1Dwt {
             self.updates += 1;
         }
         self.slot = if p + 1 == self.n { 0 } else { p + 1 };
+    }
+
+    /// Whether this transform has the shape of the default configuration ([`FIXED_N`]), for which
+    /// [`Rank1Dwt::push_fixed`] and [`Rank1Dwt::forward_fixed`] may replace [`Rank1Dwt::push`] and
+    /// [`Rank1Dwt::forward`] (the same results, bit for bit).
+    pub(crate) fn has_fixed_shape(&self) -> bool {
+        self.n == FIXED_N
+            && self.approx_needed.is_none()
+            && self.bands.len() == FIXED_UPDATE.len()
+            && self.bands.iter().zip(FIXED_UPDATE.iter().zip(FIXED_STRIDE)).all(|(b, (&l, s))| {
+                b.g.len() == l && b.stride == s && b.coeffs.len() * s == FIXED_N && b.buf.len() == 2 * FIXED_N + 4
+            })
+    }
+
+    /// [`Rank1Dwt::push`] with the update lengths of the default configuration fixed at compile time (only if
+    /// [`Rank1Dwt::has_fixed_shape`]): the same multiply-adds in the same order, without loop bookkeeping.
+    #[inline(always)]
+    pub(crate) fn push_fixed(&mut self, sample: f64) {
+        let p = self.slot;
+        let Some(old) = self.x.get_mut(p) else { return };
+        let delta = sample - *old;
+        *old = sample;
+        if self.valid {
+            if delta != 0.0 {
+                if let [b1, b2, b3, b4, a] = &mut self.bands[..] {
+                    b1.add_fixed::<12>(p, delta);
+                    b2.add_fixed::<28>(p, delta);
+                    b3.add_fixed::<56>(p, delta);
+                    b4.add_fixed::<64>(p, delta);
+                    a.add_fixed::<48>(p, delta);
+                }
+            }
+            self.updates += 1;
+        }
+        self.slot = if p + 1 == FIXED_N { 0 } else { p + 1 };
+    }
+
+    /// [`Rank1Dwt::forward`] with the strides and lengths of the default configuration fixed at compile time
+    /// (only if [`Rank1Dwt::has_fixed_shape`]; the same values and rotations).
+    #[inline(always)]
+    pub(crate) fn forward_fixed(&mut self) {
+        if !self.valid || self.updates >= self.exact_every {
+            self.recompute();
+        }
+        let p = self.slot;
+        if let [b1, b2, b3, b4, a] = &mut self.bands[..] {
+            b1.gather_fixed::<2, 32>(p);
+            b2.gather_fixed::<4, 16>(p);
+            b3.gather_fixed::<8, 8>(p);
+            b4.gather_fixed::<16, 4>(p);
+            a.gather_fixed::<16, 4>(p);
+        }
+    }
+
+    /// The coefficients of band `b` (0–3: detail levels 1–4, 4: the approximation) of the last window, `M`
+    /// of them in ring order, and their rotation (as [`Rank1Dwt::detail`]); `None` if the band has another length.
+    #[inline(always)]
+    pub(crate) fn band_fixed<const M: usize>(&self, b: usize) -> Option<(&[f64; M], usize)> {
+        let band = self.bands.get(b)?;
+        Some((<&[f64; M]>::try_from(&band.coeffs[..]).ok()?, band.rot))
     }
 
     /// Forget the bands (the samples are overwritten before the next full window).
