@@ -14,7 +14,8 @@
 //!   [`CachedEphemerides`]: the store through one epoch's table of states).
 //! - [`geometry`]: per-receiver timing (emission time, Sagnac), range, line of sight, elevation, clock.
 //! - [`matching`]: [`match_epochs`], nearest-time pairing of base and rover tags.
-//! - [`obs_scan`]: the observables of a satellite the differencer uses, found in one pass over its signals.
+//! - [`obs_scan`]: the observables of a satellite the differencer uses, found in one pass over its signals, and
+//!   the plan of that choice per pair of receiver signal lists ([`obs_scan::PairPlan`]).
 //! - [`slip`]: [`SlipDetector`] and [`SlipFlags`]: LLI, geometry-free, phase-minus-code, Doppler.
 //! - [`reference`](mod@reference): [`choose_reference`], the highest satellite, changed only when needed.
 //! - [`rereference`](mod@rereference): [`rereference()`], DD series re-expressed under a new reference.

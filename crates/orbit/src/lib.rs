@@ -6,7 +6,8 @@
 //!   relativistic term (IS-GPS-200 Table 20-IV, §20.3.3.3.3.1), as a [`rtkwave_core::SatState`].
 //! - [`group_delay`]: T_GD and the signals it applies to (IS-GPS-200 §20.3.3.3.3.2).
 //! - [`store`]: [`EphemerisStore`], the records of a navigation file indexed per satellite, and the selection
-//!   rule (healthy, inside the fit interval, IODC/IODE consistent, nearest t_oe).
+//!   rule (healthy, inside the fit interval, IODC/IODE consistent, nearest t_oe); per record its
+//!   [`broadcast::RecordConstants`], and [`EphemerisStore::select_stable`], a choice with the interval it holds over.
 //! - [`emission`]: emission time from the pseudorange; Earth rotation during the signal's flight.
 //! - [`epoch_states`]: [`EpochStates`], every satellite's state of one epoch evaluated once and served by a
 //!   second-order expansion to the rover SPP and both receivers' double-difference geometry.
