@@ -662,14 +662,8 @@ impl Engine {
                 self.solution.rejected += 1;
                 continue;
             }
-            let row = self.model.push_row(innovation)?;
-            for k in 0..3 {
-                self.model.set_h(row, k, o.design[k])?;
-            }
-            if let Some((si, ri)) = cols {
-                self.model.set_h(row, si, o.wavelength_m)?;
-                self.model.set_h(row, ri, -o.wavelength_m)?;
-            }
+            let amb = cols.map(|(si, ri)| (si, o.wavelength_m, ri, -o.wavelength_m));
+            self.model.push_dd_row(innovation, o.design, amb)?;
             self.used_rows.push(i);
             self.row_columns.push(match cols {
                 Some((si, ri)) => RowColumns::with_ambiguities(si, ri),
