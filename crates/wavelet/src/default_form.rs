@@ -20,7 +20,7 @@
 //! compares both over long random and pseudorange-like series with resets).
 
 use crate::lambda_bound::median_floor;
-use crate::pivot_median::{median_at_least, PivotMedian};
+use crate::pivot_median::{median_abs_small, median_at_least, PivotMedian};
 use crate::point_synthesis::PointSynthesis;
 use crate::rank1_dwt::Rank1Dwt;
 use crate::threshold::{shrink_value, ThresholdKind, MAD_NORMAL_CONSTANT};
@@ -45,7 +45,11 @@ impl<const K: usize> Read<K> {
     #[inline(always)]
     fn values<const M: usize>(&self, band: (&[f64; M], usize)) -> [f64; K] {
         let (c, rot) = band;
-        std::array::from_fn(|k| c[(rot + self.idx[k]) & (M - 1)])
+        let mut v = [0.0; K];
+        for (v, &i) in v.iter_mut().zip(&self.idx) {
+            *v = c[(rot + i) & (M - 1)];
+        }
+        v
     }
 
     /// `Σ w · v` in the order of the terms (as `PointSynthesis::evaluate_shrunk_rotated`).
@@ -155,8 +159,8 @@ impl DefaultForm {
             _ => (medians.median_abs(2, b2.0, start) / MAD_NORMAL_CONSTANT) * factor,
         };
         // levels 3 and 4 (8 and 4 values): the sorting networks
-        let lambda3 = (medians.median_abs(3, b3.0, start) / MAD_NORMAL_CONSTANT) * factor;
-        let lambda4 = (medians.median_abs(4, b4.0, start) / MAD_NORMAL_CONSTANT) * factor;
+        let lambda3 = (median_abs_small(b3.0) / MAD_NORMAL_CONSTANT) * factor;
+        let lambda4 = (median_abs_small(b4.0) / MAD_NORMAL_CONSTANT) * factor;
         (*l1_out, *l2_out, *l3_out, *l4_out) = (Some(lambda1), Some(lambda2), Some(lambda3), Some(lambda4));
         let mut sum = self.approx.dot(&va);
         sum += if pending & 1 != 0 { self.zero[0] } else { self.d1.dot_shrunk(&v1, lambda1, kind) };

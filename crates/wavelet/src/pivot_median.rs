@@ -283,9 +283,19 @@ fn exchange(a: &mut [u64; SMALL], i: usize, j: usize) {
     a[j] = x.max(y);
 }
 
+/// `median(|d|)` of a band of at most [`SMALL`] values, as [`PivotMedian::median_abs`] gives it (which keeps
+/// no pivot for such bands), without the dispatch: for the default configuration's levels 3 and 4.
+#[inline(always)]
+pub(crate) fn median_abs_small(d: &[f64]) -> f64 {
+    if d.is_empty() {
+        return 0.0;
+    }
+    median_small(d)
+}
+
 /// `median(|d|)` of at most [`SMALL`] values: 4 or 8 values without NaN by a sorting network in AVX2 lanes,
 /// otherwise [`median_small_keys`] (the same order statistics).
-#[inline]
+#[inline(always)]
 fn median_small(d: &[f64]) -> f64 {
     #[cfg(target_arch = "x86_64")]
     if (d.len() == 4 || d.len() == 8) && std::arch::is_x86_feature_detected!("avx2") {

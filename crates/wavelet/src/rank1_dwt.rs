@@ -169,12 +169,6 @@ impl Band {
         }
         let (r, rot) = (b % S, b / S);
         self.rot = rot;
-        #[cfg(target_arch = "x86_64")]
-        if S == 2 && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 detected (the function checks its reads against the buffer's length).
-            unsafe { gather_avx2(&mut self.coeffs, &self.buf, r, FIXED_N, S) };
-            return;
-        }
         let span = S * (M - 1) + 1;
         let (Some(lo), Some(hi), Some(c)) =
             (self.buf.get(r..r + span), self.buf.get(FIXED_N + r..FIXED_N + r + span), self.coeffs.get_mut(..M))
