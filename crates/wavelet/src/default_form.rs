@@ -52,22 +52,37 @@ impl<const K: usize> Read<K> {
         v
     }
 
-    /// `Σ w · v` in the order of the terms (as `PointSynthesis::evaluate_shrunk_rotated`).
+    /// `Σ w · v` in the order of the terms, as `PointSynthesis::evaluate_shrunk_rotated`'s iterator sums it
+    /// (`Iterator::sum` of f64 is a left fold from the empty sum, [`empty_sum`]), unrolled.
     #[inline(always)]
     fn dot(&self, v: &[f64; K]) -> f64 {
-        self.w.iter().zip(v).map(|(&w, &v)| w * v).sum::<f64>()
+        let mut s = empty_sum();
+        for k in 0..K {
+            s += self.w[k] * v[k];
+        }
+        s
     }
 
-    /// `Σ w · shrink_value(v, λ)` in the order of the terms.
+    /// `Σ w · shrink_value(v, λ)` in the order of the terms (as [`Read::dot`]).
     #[inline(always)]
     fn dot_shrunk(&self, v: &[f64; K], lambda: f64, kind: ThresholdKind) -> f64 {
-        self.w.iter().zip(v).map(|(&w, &v)| w * shrink_value(v, lambda, kind)).sum::<f64>()
+        let mut s = empty_sum();
+        for k in 0..K {
+            s += self.w[k] * shrink_value(v[k], lambda, kind);
+        }
+        s
     }
 
     /// The value of [`Read::dot_shrunk`] when every read value shrinks to +0.0 (λ = +∞, finite values).
     fn zero(&self) -> f64 {
-        self.w.iter().map(|&w| w * 0.0).sum::<f64>()
+        self.dot(&[0.0; K])
     }
+}
+
+/// The start of `Iterator::sum` for f64 (−0.0 or +0.0 depending on the standard library; a constant).
+#[inline(always)]
+fn empty_sum() -> f64 {
+    std::iter::empty::<f64>().sum()
 }
 
 /// The largest `|v|` (NaN passed over; 0 for none), as `PointSynthesis::max_abs_read_rotated`.
