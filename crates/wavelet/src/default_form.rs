@@ -55,6 +55,7 @@ impl<const K: usize> Read<K> {
     /// `Σ w · v` in the order of the terms, as `PointSynthesis::evaluate_shrunk_rotated`'s iterator sums it
     /// (`Iterator::sum` of f64 is a left fold from the empty sum, [`empty_sum`]), unrolled.
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // indexed: unrolled over the fixed K
     fn dot(&self, v: &[f64; K]) -> f64 {
         let mut s = empty_sum();
         for k in 0..K {
@@ -65,6 +66,7 @@ impl<const K: usize> Read<K> {
 
     /// `Σ w · shrink_value(v, λ)` in the order of the terms (as [`Read::dot`]).
     #[inline(always)]
+    #[allow(clippy::needless_range_loop)]
     fn dot_shrunk(&self, v: &[f64; K], lambda: f64, kind: ThresholdKind) -> f64 {
         let mut s = empty_sum();
         for k in 0..K {

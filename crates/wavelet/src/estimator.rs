@@ -137,6 +137,26 @@
 //! of the band and summed in the form's order (arcs of 2–6 terms are too short to vectorise); certifying the
 //! 4- and 8-value bands too (their sorting networks are cheaper than the certificate); a four-fold unrolled
 //! strided band read.
+//!
+//! ### The default configuration, specialised
+//!
+//! Where the configuration has the default's shape (rbio3.5, τ = 64, 4 levels, periodization,
+//! level-dependent MAD thresholds, paper or causal/hold window; [`SlidingEstimator::is_specialised`]),
+//! [`SlidingEstimator::push`] runs code specialised to it, chosen at construction (private module
+//! `default_form`, and `Rank1Dwt::push_fixed` / `forward_fixed`): rank-1 updates of fixed lengths (12, 28, 56,
+//! 64, 48) and band reads of fixed strides, unrolled; the form's 20 read coefficients by fixed indices with
+//! the rotation's wrap as a mask; a certified level adds its precomputed sum of `w · (+0.0)` instead of its
+//! terms; levels 3 and 4 straight to their sorting networks; the form's sums as unrolled left folds. The same
+//! floating-point operations in the same order, so the same bits as the generic rank-1 path
+//! ([`SlidingEstimator::new_unspecialised`]; `tests/default_specialised.rs` compares both over long random
+//! and pseudorange-like series with gaps, resets and steps, summaries and reconstructions included; the UPC
+//! outputs are byte-identical). On the engine's series (replay of the UPC L1+L2 WAV run's 89 132 estimates,
+//! `examples/replay.rs`): `push` 249.3 M → 140.6 M instructions, ≈ 2 743 → 1 547 per call; in the engine
+//! itself (callgrind of `rtkwave solve`, 90 896 pushes) 250.1 M → 140.6 M, ≈ 69.5 k → 39.1 k per epoch.
+//! Of the ≈ 1 550 left: the rank-1 updates ≈ 240, the band reads ≈ 190, the form's reads ≈ 90, the medians
+//! (uncertified levels 1–2, sorting networks of 3–4) ≈ 150, the counting passes ≈ 60, the exact
+//! recomputation ≈ 75, call and state bookkeeping the rest. Tried and dropped: level 1 read by contiguous
+//! 8-value loads with the odd sums dropped (LLVM's code for it costs more than the strided loop).
 
 use crate::circular_dwt::CircularDwt;
 use crate::default_form::DefaultForm;

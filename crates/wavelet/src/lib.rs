@@ -13,6 +13,8 @@
 //!   coefficients new samples reach (the estimator's fast path under periodisation).
 //! * `rank1_dwt` (private): the same by rank-1 updates of the circular undecimated transform, exact to
 //!   rounding (the estimator's default fast path under periodisation when `2^L` divides the window).
+//! * `default_form` (private): the rank-1 path's thresholds and newest-sample form specialised to the default
+//!   configuration (fixed read indices and band lengths; the generic path's bits).
 //! * `pivot_median` (private): `median(|d|)` by counting around the previous median, then a short scan.
 //! * `lambda_bound` (private): when a threshold zeroes every coefficient the estimate reads whatever its exact
 //!   value — a lower bound on λ from one counting pass instead of the median.

@@ -27,6 +27,8 @@
 //! positions of one phase `(p + c_j) mod 2^j` of the band. They are read in ring order, one pass without a
 //! wrap (stride 2 from contiguous AVX2 loads, the odd lanes dropped), and the window order is a rotation of
 //! that, which the estimator's newest-sample form applies; the medians and counts do not depend on the order.
+//! For the default configuration's shape ([`FIXED_N`]) [`Rank1Dwt::push_fixed`] and [`Rank1Dwt::forward_fixed`]
+//! do the same with the lengths and strides fixed at compile time (the same operations, unrolled).
 //!
 //! ## Rounding, drift and the exact recomputation
 //!
