@@ -33,7 +33,7 @@
 
 use crate::config::{Config, Freq, Mode, MultipathMethod};
 use crate::fix_validation::{
-    fixed_redundancy, fixed_residual, max_normalized_fixed_residual_sparse, FixConfirmation, RowColumns,
+    fixed_redundancy, fixed_residual, max_normalized_fixed_residual_sparse, FixConfirmation, SparseRow,
 };
 use crate::multipath::{MultipathCorrector, SeriesKey};
 use rtkwave_core::{coords::ecef_to_enu_rotation, Ecef, Geodetic, GpsTime, KlobucharParams, ObsEpoch, SatId};
@@ -214,8 +214,8 @@ pub struct Engine {
     locks: Vec<Lock>,
     amb: Vec<DdAmbiguity>,
     used_rows: Vec<usize>,
-    /// The nonzero columns of each row of the last float update's design matrix (index as `used_rows`).
-    row_columns: Vec<RowColumns>,
+    /// The nonzero entries of each row of the last float update's design matrix (index as `used_rows`).
+    rows_h: Vec<SparseRow>,
     last_time: Option<GpsTime>,
     multipath: Option<MultipathCorrector>,
     corrections_m: Vec<f64>,
@@ -304,7 +304,7 @@ impl Engine {
             locks: Vec::with_capacity(MAX_AMBIGUITIES),
             amb: Vec::with_capacity(MAX_AMBIGUITIES),
             used_rows: Vec::with_capacity(MAX_MEASUREMENTS),
-            row_columns: Vec::with_capacity(MAX_MEASUREMENTS),
+            rows_h: Vec::with_capacity(MAX_MEASUREMENTS),
             last_time: None,
             multipath,
             corrections_m: Vec::with_capacity(MAX_MEASUREMENTS),
@@ -525,20 +525,19 @@ impl Engine {
             if let Some(pred) = self.snapshot.as_ref() {
                 let x_pred = pred.x();
                 let x_fix = self.filter.last_fix().fixed_state();
-                let h = self.model.h();
                 let innovation = self.model.innovation();
-                // Every row's columns are < h.ncols() (the state dimension the model was filled for).
-                let n = h.ncols();
+                // Every row's columns are < the model's column count (the state dimension it was filled for).
+                let n = self.model.cols();
                 if x_pred.len() < n || x_fix.len() < n {
                     mp.end_epoch();
                     return;
                 }
-                for (row, (&i, cols)) in self.used_rows.iter().zip(&self.row_columns).enumerate() {
+                for (row, (&i, h_row)) in self.used_rows.iter().zip(&self.rows_h).enumerate() {
                     let o = &self.dd.obs[i];
                     if cmc_code && o.kind == DdKind::Code {
                         continue;
                     }
-                    let v = fixed_residual(innovation[row] + self.corrections_m[i], h, row, cols, x_pred, x_fix);
+                    let v = fixed_residual(innovation[row] + self.corrections_m[i], h_row, x_pred, x_fix);
                     let key = SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind };
                     mp.push(key, o.pair.reference, v, o.slip);
                 }
@@ -637,7 +636,7 @@ impl Engine {
         let n = state.dim();
         self.model.begin(n)?;
         self.used_rows.clear();
-        self.row_columns.clear();
+        self.rows_h.clear();
         let x = state.x();
         for (i, o) in self.dd.obs.iter().enumerate() {
             let observed = o.observed_m - self.corrections_m[i];
@@ -665,10 +664,7 @@ impl Engine {
             let amb = cols.map(|(si, ri)| (si, o.wavelength_m, ri, -o.wavelength_m));
             self.model.push_dd_row(innovation, o.design, amb)?;
             self.used_rows.push(i);
-            self.row_columns.push(match cols {
-                Some((si, ri)) => RowColumns::with_ambiguities(si, ri),
-                None => RowColumns::POSITION,
-            });
+            self.rows_h.push(SparseRow::dd(o.design, amb));
         }
         // R = D Q_SD Dᵀ of the rows used (symmetric: the lower triangle, mirrored), plus the code weighting's
         // inflation on the diagonal.
@@ -808,11 +804,10 @@ impl Engine {
                 let (dd, rows) = (&self.dd, &self.used_rows);
                 let worst = max_normalized_fixed_residual_sparse(
                     self.model.innovation(),
-                    self.model.h(),
                     self.model.r(),
                     prior.x(),
                     fix.fixed_state(),
-                    &self.row_columns,
+                    &self.rows_h,
                     |i| rows.get(i).is_some_and(|&k| dd.obs[k].kind == DdKind::Phase),
                 );
                 if let Some((z, row)) = worst {

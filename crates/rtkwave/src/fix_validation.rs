@@ -87,66 +87,65 @@ fn worst_normalized(
     worst
 }
 
-/// The nonzero columns of one design-matrix row in ascending order: a DD row has the 3 position columns and,
-/// for carrier phase, its two single-difference ambiguity columns.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct RowColumns {
+/// One design-matrix row by its nonzero entries, in ascending column order: a DD row has the 3 position
+/// columns and, for carrier phase, its two single-difference ambiguity columns (+λ, −λ). The engine keeps one
+/// per row of the float update, with the values it wrote into H, so the fixed-solution residuals need no pass
+/// over H.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SparseRow {
     cols: [usize; 5],
+    vals: [f64; 5],
     len: usize,
 }
 
-impl RowColumns {
-    /// A code row: the position columns 0, 1, 2.
-    pub const POSITION: RowColumns = RowColumns { cols: [0, 1, 2, 0, 0], len: 3 };
-
-    /// A carrier-phase row: the position columns and the ambiguity columns `a` and `b` (any order, both ≥ 3).
-    pub fn with_ambiguities(a: usize, b: usize) -> RowColumns {
-        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
-        RowColumns { cols: [0, 1, 2, lo, hi], len: 5 }
+impl SparseRow {
+    /// A DD row: `design` on the position columns 0, 1, 2 and, for carrier phase,
+    /// `ambiguity = Some((col_s, value_s, col_r, value_r))` (both columns ≥ 3, distinct).
+    pub fn dd(design: [f64; 3], ambiguity: Option<(usize, f64, usize, f64)>) -> SparseRow {
+        match ambiguity {
+            None => SparseRow { cols: [0, 1, 2, 0, 0], vals: [design[0], design[1], design[2], 0.0, 0.0], len: 3 },
+            Some((a, va, b, vb)) => {
+                let ((lo, vlo), (hi, vhi)) = if a <= b { ((a, va), (b, vb)) } else { ((b, vb), (a, va)) };
+                SparseRow { cols: [0, 1, 2, lo, hi], vals: [design[0], design[1], design[2], vlo, vhi], len: 5 }
+            }
+        }
     }
 
     /// The columns, ascending.
-    pub fn as_slice(&self) -> &[usize] {
+    pub fn columns(&self) -> &[usize] {
         &self.cols[..self.len]
     }
 }
 
-/// The fixed-solution residual of row `i`, v = δy − Σ_j h_ij (x̌_j − x₀_j), summed over the row's nonzero
-/// `cols` in ascending order: bit for bit the dense sum over every column, whose other terms are 0 · Δx = 0.
-pub fn fixed_residual(
-    dy: f64,
-    h: MatRef<'_, f64>,
-    i: usize,
-    cols: &RowColumns,
-    x_prior: &[f64],
-    x_fixed: &[f64],
-) -> f64 {
+/// The fixed-solution residual of one row, v = δy − Σ_j h_j (x̌_j − x₀_j), summed over the row's nonzero
+/// entries in ascending column order: bit for bit the dense sum over every column of H, whose other terms are
+/// 0 · Δx = 0. Every column of `row` must be an index of `x_prior` and `x_fixed`.
+pub fn fixed_residual(dy: f64, row: &SparseRow, x_prior: &[f64], x_fixed: &[f64]) -> f64 {
     let mut v = dy;
-    for &j in cols.as_slice() {
-        v -= h[(i, j)] * (x_fixed[j] - x_prior[j]);
+    for (&j, &h) in row.cols[..row.len].iter().zip(&row.vals) {
+        v -= h * (x_fixed[j] - x_prior[j]);
     }
     v
 }
 
-/// [`max_normalized_fixed_residual`] over the rows' nonzero columns `row_columns[i]` instead of every column
-/// (5 of ≈ 21 on L1 + L2): the same result bit for bit when H has no other nonzero.
+/// [`max_normalized_fixed_residual`] with H given by its rows' nonzero entries `rows[i]` (5 of ≈ 21 columns on
+/// L1 + L2): the same result bit for bit when `rows` holds H's nonzeros.
 pub fn max_normalized_fixed_residual_sparse(
     innovation: &[f64],
-    h: MatRef<'_, f64>,
     r: MatRef<'_, f64>,
     x_prior: &[f64],
     x_fixed: &[f64],
-    row_columns: &[RowColumns],
+    rows: &[SparseRow],
     is_phase: impl Fn(usize) -> bool,
 ) -> Option<(f64, usize)> {
-    let n = h.ncols().min(x_prior.len()).min(x_fixed.len());
-    let rows = innovation.len().min(h.nrows()).min(r.nrows()).min(row_columns.len());
-    worst_normalized(rows, r, is_phase, |i| {
-        let cols = &row_columns[i];
-        if cols.as_slice().iter().any(|&j| j >= n) {
+    let n = x_prior.len().min(x_fixed.len());
+    let m = innovation.len().min(r.nrows()).min(rows.len());
+    worst_normalized(m, r, is_phase, |i| {
+        let row = &rows[i];
+        if row.columns().iter().any(|&j| j >= n) {
             return f64::NAN;
         }
-        fixed_residual(innovation[i], h, i, cols, x_prior, x_fixed)
+        fixed_residual(innovation[i], row, x_prior, x_fixed)
     })
 }
 
@@ -261,18 +260,19 @@ mod tests {
         };
         let (m, n, lambda) = (16, 12, 0.190_293_672_798_365);
         let mut h = Mat::<f64>::zeros(m, n);
-        let mut cols = Vec::new();
+        let mut rows = Vec::new();
         for i in 0..m {
+            let design = [2.0 * next(), 2.0 * next(), 2.0 * next()];
             for j in 0..3 {
-                h[(i, j)] = 2.0 * next();
+                h[(i, j)] = design[j];
             }
             if i < 8 {
-                cols.push(RowColumns::POSITION);
+                rows.push(SparseRow::dd(design, None));
             } else {
                 let (a, b) = (3 + (i - 8 + 1) % 9, 3 + (i - 8 + 5) % 9);
                 h[(i, a)] = lambda;
                 h[(i, b)] = -lambda;
-                cols.push(RowColumns::with_ambiguities(a, b));
+                rows.push(SparseRow::dd(design, Some((a, lambda, b, -lambda))));
             }
         }
         let r = Mat::from_fn(m, m, |i, j| if i == j { 1e-5 * (1.0 + i as f64) } else { 0.0 });
@@ -282,14 +282,14 @@ mod tests {
             let xf: Vec<f64> = x0.iter().map(|x| x + 0.1 * next()).collect();
             let phase = |i: usize| i >= 8;
             let dense = max_normalized_fixed_residual(&dy, h.as_ref(), r.as_ref(), &x0, &xf, phase);
-            let sparse = max_normalized_fixed_residual_sparse(&dy, h.as_ref(), r.as_ref(), &x0, &xf, &cols, phase);
+            let sparse = max_normalized_fixed_residual_sparse(&dy, r.as_ref(), &x0, &xf, &rows, phase);
             assert_eq!(dense.map(|(z, i)| (z.to_bits(), i)), sparse.map(|(z, i)| (z.to_bits(), i)));
-            for (i, c) in cols.iter().enumerate() {
+            for (i, row) in rows.iter().enumerate() {
                 let mut v = dy[i];
                 for j in 0..n {
                     v -= h[(i, j)] * (xf[j] - x0[j]);
                 }
-                assert_eq!(fixed_residual(dy[i], h.as_ref(), i, c, &x0, &xf).to_bits(), v.to_bits(), "row {i}");
+                assert_eq!(fixed_residual(dy[i], row, &x0, &xf).to_bits(), v.to_bits(), "row {i}");
             }
         }
     }
