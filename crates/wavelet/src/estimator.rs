@@ -151,11 +151,12 @@
 //! ([`SlidingEstimator::new_unspecialised`]; `tests/default_specialised.rs` compares both over long random
 //! and pseudorange-like series with gaps, resets and steps, summaries and reconstructions included; the UPC
 //! outputs are byte-identical). On the engine's series (replay of the UPC L1+L2 WAV run's 89 132 estimates,
-//! `examples/replay.rs`): `push` 249.3 M → 140.6 M instructions, ≈ 2 743 → 1 547 per call; in the engine
-//! itself (callgrind of `rtkwave solve`, 90 896 pushes) 250.1 M → 140.6 M, ≈ 69.5 k → 39.1 k per epoch.
-//! Of the ≈ 1 550 left: the rank-1 updates ≈ 240, the band reads ≈ 190, the form's reads ≈ 90, the medians
+//! `examples/replay.rs`): `push` 249.3 M → 137.2 M instructions, ≈ 2 743 → 1 510 per call (1 547 before the
+//! recomputation's AVX2 build); in the engine itself (callgrind of `rtkwave solve`, 90 896 pushes, commit
+//! 76cc37a) 250.1 M → 140.6 M, ≈ 69.5 k → 39.1 k per epoch (≈ 38.1 k with the AVX2 recomputation).
+//! Of the ≈ 1 510 left: the rank-1 updates ≈ 240, the band reads ≈ 190, the form's reads ≈ 90, the medians
 //! (uncertified levels 1–2, sorting networks of 3–4) ≈ 150, the counting passes ≈ 60, the exact
-//! recomputation ≈ 75, call and state bookkeeping the rest. Tried and dropped: level 1 read by contiguous
+//! recomputation ≈ 35, call and state bookkeeping the rest. Tried and dropped: level 1 read by contiguous
 //! 8-value loads with the odd sums dropped (LLVM's code for it costs more than the strided loop).
 
 use crate::circular_dwt::CircularDwt;

@@ -35,8 +35,9 @@
 //! The updated values differ from the direct computation by rounding only, and that difference would
 //! accumulate (a random walk of `ε · |D_j|` per update). The bands are therefore recomputed from the ring by
 //! the à trous recursion above every [`EXACT_EVERY_WINDOWS`] · N updates (one tap at a time over all N
-//! outputs, vectorised: ≈ 4 100 multiply-adds per recomputation at the default configuration, ≈ 16 per
-//! update amortised), and at the first window after a
+//! outputs, vectorised, in an AVX2 build when detected: ≈ 4 100 multiply-adds per recomputation at the
+//! default configuration, ≈ 8 900 instructions against ≈ 18 400 in the 2-lane build, ≈ 35 per update
+//! amortised), and at the first window after a
 //! [`Rank1Dwt::reset`] (samples arriving before the window is full are only stored). A recomputed band's terms
 //! are those of the exact path in the same order, so right after a recomputation the coefficients equal
 //! [`Dwt::forward`]'s bit for bit (tested); in between they are exact to rounding: within a few ulps of
@@ -479,6 +480,25 @@ impl Rank1Dwt {
     /// each output starts at 0.0 and adds its tap products in ascending tap order, here one tap at a time over
     /// all outputs).
     fn recompute(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU supports AVX2 (checked in `new`).
+            unsafe { self.recompute_avx2() };
+            return;
+        }
+        self.recompute_with();
+    }
+
+    /// [`Rank1Dwt::recompute`] compiled for AVX2 (four lanes; separate multiply and add, no fused multiply-add,
+    /// so the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn recompute_avx2(&mut self) {
+        self.recompute_with();
+    }
+
+    #[inline(always)]
+    fn recompute_with(&mut self) {
         let n = self.n;
         let levels = self.bands.len() - 1;
         self.cur.copy_from_slice(&self.x);
