@@ -31,6 +31,12 @@
 //! LᵀDL are instantiated per chunk count (ld/4 = 1..8 known at compile time: fully unrolled column
 //! operations; a run-time count beyond), and the permutation's row update takes two columns per AVX2 vector
 //! in the AVX2 instantiation (the same roundings; the portable one is checked against it bit for bit).
+//!
+//! Tried and measured, not kept (callgrind, `examples/profile`, per solve): L row-major (the permutation's
+//! row update on two contiguous rows, 4-wide; bit-identical) costs more than it saves, because the Gauss
+//! column operation and the column swap become one strided entry per row: `lambda16` 90.9k → 98.2k,
+//! `engine_lambda` 30.7k → 31.9k; four columns per AVX2 step in the row update (unpack of two pair
+//! registers): 90.9k → 91.1k and 30.7k → 31.0k.
 
 use std::sync::OnceLock;
 

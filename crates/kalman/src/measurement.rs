@@ -29,8 +29,9 @@
 //! the 3 geometry entries, the two ambiguity entries) and its pattern in one call, with the state and errors
 //! of `push_row` + `set_h` ×3–5 (tested against that sequence): the engine epoch's H fill
 //! (`examples/profile engine_fill` vs `engine_fill_seq`, 24 rows, callgrind) 8.3k → 1.6k instructions
-//! (push_row 2.0k + set_h/record 6.3k → push_dd_row inlined, ≈ 67 per row). A row with more columns, or every row once [`MeasurementModel::h_mut`]
-//! has handed out a mutable view, is scanned in full instead: the result is the same either way.
+//! (push_row 2.0k + set_h/record 6.3k → push_dd_row inlined, ≈ 67 per row). A row with more columns, or
+//! every row once [`MeasurementModel::h_mut`] has handed out a mutable view, is scanned in full instead: the
+//! result is the same either way.
 
 use faer::{MatMut, MatRef};
 
