@@ -594,10 +594,18 @@ pub(crate) fn cholesky_fixed_pair<const N: usize>(
 
 #[inline(always)]
 fn cholesky_fixed_column<const N: usize>(a: &mut [[f64; N]; N], j: usize) -> Result<(), usize> {
+    cholesky_column(a, j, N)
+}
+
+/// Column `j` of the in-place Cholesky factorisation of the leading `n × n` block of `a` (rows as stored, the
+/// lower triangle), columns `0..j` already done: `Err(j)` when the pivot is not > 0 or not finite. Shared by
+/// [`cholesky_fixed_column`] (n = N) and the sequential update's blocks (`sequential::cholesky_rows`).
+#[inline(always)]
+pub(crate) fn cholesky_column<const N: usize>(a: &mut [[f64; N]; N], j: usize, n: usize) -> Result<(), usize> {
     for k in 0..j {
         let ljk = a[k][j];
         if ljk != 0.0 {
-            for i in j..N {
+            for i in j..n {
                 a[j][i] -= ljk * a[k][i];
             }
         }
@@ -609,7 +617,7 @@ fn cholesky_fixed_column<const N: usize>(a: &mut [[f64; N]; N], j: usize) -> Res
     let (sq, rd) = (d.sqrt(), 1.0 / d);
     a[j][j] = sq;
     let inv = sq * rd;
-    for i in (j + 1)..N {
+    for i in (j + 1)..n {
         a[j][i] *= inv;
     }
     Ok(())

@@ -602,24 +602,7 @@ fn rank_group(
 #[inline(always)]
 fn cholesky_rows<const N: usize>(a: &mut [[f64; N]; N], n: usize) -> core::result::Result<(), usize> {
     for j in 0..n {
-        for k in 0..j {
-            let ljk = a[k][j];
-            if ljk != 0.0 {
-                for i in j..n {
-                    a[j][i] -= ljk * a[k][i];
-                }
-            }
-        }
-        let d = a[j][j];
-        if !(d > 0.0) || !d.is_finite() {
-            return Err(j);
-        }
-        let (sq, rd) = (d.sqrt(), 1.0 / d);
-        a[j][j] = sq;
-        let inv = sq * rd;
-        for i in (j + 1)..n {
-            a[j][i] *= inv;
-        }
+        crate::kernels::cholesky_column(a, j, n)?;
     }
     Ok(())
 }
