@@ -404,6 +404,29 @@ mod tests {
         SatObs { sat, signals }
     }
 
+    /// Asserts that two choices of common observables agree: both nothing, or the same codes, the same values
+    /// (the same first occurrences, by address) and the same Doppler and C/N0 bits. Returns whether one was made.
+    fn assert_same_choice(a: Option<Common<'_>>, b: Option<Common<'_>>, context: impl Fn() -> String) -> bool {
+        match (a, b) {
+            (None, None) => false,
+            (Some(a), Some(b)) => {
+                assert_eq!(a.phase.0, b.phase.0);
+                assert_eq!(a.code.0, b.code.0);
+                for (p, q) in [(a.phase.1, b.phase.1), (a.phase.2, b.phase.2), (a.code.1, b.code.1)]
+                    .into_iter()
+                    .chain([(a.code.2, b.code.2)])
+                {
+                    assert!(std::ptr::eq(p, q));
+                }
+                let bits = |(u, v): (f64, f64)| (u.to_bits(), v.to_bits());
+                assert_eq!(bits(a.doppler_hz), bits(b.doppler_hz));
+                assert_eq!(bits(a.cn0_dbhz), bits(b.cn0_dbhz));
+                true
+            }
+            (a, b) => panic!("{}: {:?} vs {:?}", context(), a.is_some(), b.is_some()),
+        }
+    }
+
     /// The one-pass choice against the per-attribute lookups it replaces, on random signal lists with repeated
     /// codes, unusable values (NaN, ∞, 0) and codes of unconfigured bands: the same codes, the same values (the
     /// same first occurrences) and the same Doppler and C/N0, or both nothing.
@@ -425,24 +448,7 @@ mod tests {
                     let a = common_phase_code(&tables, k, spec.freq.band, (&rs, &ro), (&bs, &bo));
                     let b = common_by_lookups(&ro, &bo, spec);
                     total += 1;
-                    match (a, b) {
-                        (None, None) => {}
-                        (Some(a), Some(b)) => {
-                            found += 1;
-                            assert_eq!(a.phase.0, b.phase.0);
-                            assert_eq!(a.code.0, b.code.0);
-                            for (p, q) in [(a.phase.1, b.phase.1), (a.phase.2, b.phase.2), (a.code.1, b.code.1)]
-                                .into_iter()
-                                .chain([(a.code.2, b.code.2)])
-                            {
-                                assert!(std::ptr::eq(p, q));
-                            }
-                            let bits = |(u, v): (f64, f64)| (u.to_bits(), v.to_bits());
-                            assert_eq!(bits(a.doppler_hz), bits(b.doppler_hz));
-                            assert_eq!(bits(a.cn0_dbhz), bits(b.cn0_dbhz));
-                        }
-                        (a, b) => panic!("{ro:?} {bo:?} signal {k}: {:?} vs {:?}", a.is_some(), b.is_some()),
-                    }
+                    found += usize::from(assert_same_choice(a, b, || format!("{ro:?} {bo:?} signal {k}")));
                 }
             }
             // Both outcomes were exercised.
@@ -485,24 +491,7 @@ mod tests {
                     let a = plan.common(&tables, k, band, &ro, &bo);
                     let b = common_phase_code(&tables, k, band, (&rs, &ro), (&bs, &bo));
                     total += 1;
-                    match (a, b) {
-                        (None, None) => {}
-                        (Some(a), Some(b)) => {
-                            found += 1;
-                            assert_eq!(a.phase.0, b.phase.0);
-                            assert_eq!(a.code.0, b.code.0);
-                            for (p, q) in [(a.phase.1, b.phase.1), (a.phase.2, b.phase.2), (a.code.1, b.code.1)]
-                                .into_iter()
-                                .chain([(a.code.2, b.code.2)])
-                            {
-                                assert!(std::ptr::eq(p, q));
-                            }
-                            let bits = |(u, v): (f64, f64)| (u.to_bits(), v.to_bits());
-                            assert_eq!(bits(a.doppler_hz), bits(b.doppler_hz));
-                            assert_eq!(bits(a.cn0_dbhz), bits(b.cn0_dbhz));
-                        }
-                        (a, b) => panic!("signal {k}: {:?} vs {:?}", a.is_some(), b.is_some()),
-                    }
+                    found += usize::from(assert_same_choice(a, b, || format!("signal {k}")));
                 }
             }
             // Another code list does not match.

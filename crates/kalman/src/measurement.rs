@@ -321,23 +321,15 @@ impl MeasurementModel {
     /// Fills all of R from `cov(a, b)`, evaluated once per pair b ≤ a (lower triangle) and mirrored: the
     /// m(m+1)/2-call equivalent of calling [`Self::set_r`] for every (a, b). When R is known to be block
     /// diagonal, [`Self::set_r_block_with`] per block evaluates only the pairs inside the blocks.
-    pub fn set_r_with(&mut self, mut cov: impl FnMut(usize, usize) -> f64) {
+    pub fn set_r_with(&mut self, cov: impl FnMut(usize, usize) -> f64) {
         let m = self.m;
-        let rs = self.r.rows_max();
-        let rd = self.r.as_mut_slice();
-        for b in 0..m {
-            let mut last = b;
-            for a in b..m {
-                let v = cov(a, b);
-                rd[a + b * rs] = v;
-                rd[b + a * rs] = v;
-                // NaN counts as nonzero (NaN != 0 is true): the update's finiteness check then sees it.
-                if v != 0.0 {
-                    last = a;
-                }
-            }
-            self.r_last[b] = last;
+        // Every entry is written: the recorded structure starts from "diagonal only" and the one block
+        // 0..m records what it finds.
+        for (b, last) in self.r_last[..m].iter_mut().enumerate() {
+            *last = b;
         }
+        // 0..m lies within the model's rows: no error.
+        let _ = self.set_r_block_with(0..m, cov);
     }
 
     /// Fills the diagonal block `rows` × `rows` of R from `cov(a, b)` (a, b model rows in `rows`), evaluated
@@ -365,7 +357,7 @@ impl MeasurementModel {
                 let v = cov(a, b);
                 rd[a + b * rs] = v;
                 rd[b + a * rs] = v;
-                // NaN counts as nonzero, as in `set_r_with`.
+                // NaN counts as nonzero (NaN != 0 is true): the update's finiteness check then sees it.
                 if v != 0.0 {
                     last = a;
                 }

@@ -398,11 +398,9 @@ mod tests {
         GpsTime::from_week_tow(1575, tow)
     }
 
-    /// The windowed selection against the full scan, over a day in 37 s steps, with records of mixed fit
-    /// intervals, health, IOD consistency, duplicated t_oe and gaps: the same record (the same reference) or
-    /// the same error every time.
-    #[test]
-    fn windowed_selection_is_the_full_scan() {
+    /// Eleven records of G06 over a day and a bit: mixed fit intervals, one unhealthy, one with inconsistent
+    /// IODs, a duplicated t_oe and gaps.
+    fn mixed_records() -> Vec<GpsEphemeris> {
         let base = g06_0400();
         let mut recs = Vec::new();
         for (k, hours) in [0.0, 2.0, 4.0, 6.0, 7.5, 10.0, 12.0, 16.0, 16.0, 20.0, 30.0].iter().enumerate() {
@@ -415,6 +413,16 @@ mod tests {
             e.iodc = if k == 7 { 999 } else { e.iode };
             recs.push(e);
         }
+        recs
+    }
+
+    /// The windowed selection against the full scan, over a day in 37 s steps, with records of mixed fit
+    /// intervals, health, IOD consistency, duplicated t_oe and gaps: the same record (the same reference) or
+    /// the same error every time.
+    #[test]
+    fn windowed_selection_is_the_full_scan() {
+        let base = g06_0400();
+        let recs = mixed_records();
         for policy in [
             SelectionPolicy::default(),
             SelectionPolicy { fit_margin_s: 0.0, allow_unhealthy: true },
@@ -442,17 +450,7 @@ mod tests {
     #[test]
     fn stable_selection_holds_over_its_interval() {
         let base = g06_0400();
-        let mut recs = Vec::new();
-        for (k, hours) in [0.0, 2.0, 4.0, 6.0, 7.5, 10.0, 12.0, 16.0, 16.0, 20.0, 30.0].iter().enumerate() {
-            let mut e = base;
-            e.toe = at(0.0).add_s(hours * 3600.0);
-            e.toc = e.toe;
-            e.fit_interval_h = [0.0, 4.0, 6.0, 1.0, 8.0, 4.0, 2.0, 4.0, 4.0, 12.0, 4.0][k];
-            e.health = u32::from(k == 5);
-            e.iode = 10 + k as u32;
-            e.iodc = if k == 7 { 999 } else { e.iode };
-            recs.push(e);
-        }
+        let recs = mixed_records();
         let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
         for policy in [
             SelectionPolicy::default(),
