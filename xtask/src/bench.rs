@@ -11,7 +11,10 @@
 //!    and WAV (`--runs N` each, default 5): CPU time (user + system) and peak resident memory of the child from
 //!    `wait4`'s `rusage`, wall time, and the fix rate from the summary JSON (so a run that did nothing shows).
 //! 3. `rtkwave batch` on a manifest of 8 baselines (the UPC pair, L1/L1+L2 × Standard/WAV, twice) with
-//!    `RAYON_NUM_THREADS=1` and `=2`: the wall-time speed-up on two cores (issue bar ≥ 1.8).
+//!    `RAYON_NUM_THREADS=1` and `=2`: the wall-time speed-up on two cores (issue bar ≥ 1.8). The baselines
+//!    name the same three files, which the batch parses once (`rtkwave::parsed_files`); the same batch over a
+//!    private copy of the two observation files per baseline (nothing shared, every baseline parses its own) is
+//!    measured as well and reported beside it.
 //! 4. docs/PERFORMANCE.md: only the blocks between `<!-- bench:begin NAME -->` and `<!-- bench:end NAME -->`
 //!    are regenerated (NAME = `summary`, `whole-process`); everything else (each layer author's section, the
 //!    hand-written analysis) is kept byte for byte. A missing block is inserted: `summary` after the title
@@ -70,15 +73,22 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     let (whole, batch) = if upc.is_dir() {
         let bin = build_rtkwave()?;
         let whole = whole_process(&bin, &upc, runs)?;
-        let batch = batch_speedup(&bin, &upc, if quick { 1 } else { 3 })?;
+        let repeats = if quick { 1 } else { 3 };
+        let batch: Vec<Batch> = [false, true]
+            .into_iter()
+            .map(|distinct| batch_speedup(&bin, &upc, repeats, distinct))
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter()
+            .flatten()
+            .collect();
         (Some(whole), batch)
     } else {
         println!("shared data not found at {}; no whole-process or batch figures", upc.display());
-        (None, None)
+        (None, Vec::new())
     };
 
-    let summary = summary_block(&results, &per_epoch, whole.as_deref(), batch.as_ref());
-    let whole_block = whole_process_block(whole.as_deref(), batch.as_ref(), &per_epoch);
+    let summary = summary_block(&results, &per_epoch, whole.as_deref(), &batch);
+    let whole_block = whole_process_block(whole.as_deref(), &batch, &per_epoch);
     print!("{summary}\n{whole_block}");
     let doc = root.join("docs/PERFORMANCE.md");
     let text = std::fs::read_to_string(&doc).unwrap_or_else(|_| "# Performance\n".into());
@@ -350,6 +360,8 @@ fn whole_process(bin: &Path, upc: &Path, runs: usize) -> Result<Vec<WholeRun>, S
 #[derive(Debug, Clone)]
 struct Batch {
     baselines: usize,
+    /// Every baseline names its own copy of the observation files (nothing parsed once for several).
+    distinct_files: bool,
     wall_1_s: f64,
     wall_2_s: f64,
     cpu_1_s: f64,
@@ -357,8 +369,8 @@ struct Batch {
     load_before: Option<f64>,
 }
 
-fn batch_speedup(bin: &Path, upc: &Path, repeats: usize) -> Result<Option<Batch>, String> {
-    let dir = std::env::temp_dir().join(format!("rtkwave-batch-bench-{}", std::process::id()));
+fn batch_speedup(bin: &Path, upc: &Path, repeats: usize, distinct_files: bool) -> Result<Option<Batch>, String> {
+    let dir = std::env::temp_dir().join(format!("rtkwave-batch-bench-{}-{distinct_files}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let mut manifest = String::from("# cargo xtask bench: 8 baselines of the glab UPC pair\n");
     let mut n = 0;
@@ -366,12 +378,22 @@ fn batch_speedup(bin: &Path, upc: &Path, repeats: usize) -> Result<Option<Batch>
         for freq in ["l1", "l1l2"] {
             for mp in ["none", "wavelet"] {
                 n += 1;
+                let (rover, base) = if distinct_files {
+                    let own = |f: &str| -> Result<PathBuf, String> {
+                        let p = dir.join(format!("{n}-{f}"));
+                        std::fs::copy(upc.join(f), &p).map_err(|e| format!("{}: {e}", p.display()))?;
+                        Ok(p)
+                    };
+                    (own("UPC20770.11o.gz")?, own("UPC10770.11o.gz")?)
+                } else {
+                    (upc.join("UPC20770.11o.gz"), upc.join("UPC10770.11o.gz"))
+                };
                 let _ = write!(
                     manifest,
                     "\n[[baseline]]\nname = \"upc-{freq}-{mp}-{copy}\"\nrover = {:?}\nbase = {:?}\nnav = {:?}\n\
                      base_pos = [{UPC1}]\ntruth = [{UPC2}]\nfreq = \"{freq}\"\nmultipath = \"{mp}\"\n",
-                    upc.join("UPC20770.11o.gz").to_string_lossy(),
-                    upc.join("UPC10770.11o.gz").to_string_lossy(),
+                    rover.to_string_lossy(),
+                    base.to_string_lossy(),
                     upc.join("brdc0770.11n").to_string_lossy(),
                 );
             }
@@ -410,10 +432,11 @@ fn batch_speedup(bin: &Path, upc: &Path, repeats: usize) -> Result<Option<Batch>
     }
     let _ = std::fs::remove_dir_all(&dir);
     println!(
-        "batch of {n}: 1 thread {wall_1_s:.3} s wall, 2 threads {wall_2_s:.3} s wall: speed-up {:.2}",
+        "batch of {n}{}: 1 thread {wall_1_s:.3} s wall, 2 threads {wall_2_s:.3} s wall: speed-up {:.2}",
+        if distinct_files { " (own copies of the files)" } else { "" },
         wall_1_s / wall_2_s
     );
-    Ok(Some(Batch { baselines: n, wall_1_s, wall_2_s, cpu_1_s, cpu_2_s, load_before }))
+    Ok(Some(Batch { baselines: n, distinct_files, wall_1_s, wall_2_s, cpu_1_s, cpu_2_s, load_before }))
 }
 
 fn fmt_time_ns(ns: f64) -> String {
@@ -451,12 +474,7 @@ fn machine_line() -> String {
     )
 }
 
-fn summary_block(
-    results: &[Estimate],
-    per_epoch: &[Value],
-    whole: Option<&[WholeRun]>,
-    batch: Option<&Batch>,
-) -> String {
+fn summary_block(results: &[Estimate], per_epoch: &[Value], whole: Option<&[WholeRun]>, batch: &[Batch]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Generated by `cargo xtask bench` ({}).", machine_line());
     let _ = writeln!(s);
@@ -480,10 +498,11 @@ fn summary_block(
             );
         }
     }
-    if let Some(b) = batch {
+    for b in batch {
         let _ = writeln!(
             s,
-            "| `rtkwave batch` speed-up, 2 threads vs 1 | ≥ {TARGET_SPEEDUP} | {:.2} |",
+            "| `rtkwave batch` speed-up, 2 threads vs 1{} | ≥ {TARGET_SPEEDUP} | {:.2} |",
+            if b.distinct_files { " (own copies of the files per baseline)" } else { "" },
             b.wall_1_s / b.wall_2_s
         );
     }
@@ -512,7 +531,7 @@ fn summary_block(
     s
 }
 
-fn whole_process_block(whole: Option<&[WholeRun]>, batch: Option<&Batch>, per_epoch: &[Value]) -> String {
+fn whole_process_block(whole: Option<&[WholeRun]>, batch: &[Batch], per_epoch: &[Value]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Generated by `cargo xtask bench` ({}).", machine_line());
     let _ = writeln!(s);
@@ -574,12 +593,17 @@ fn whole_process_block(whole: Option<&[WholeRun]>, batch: Option<&Batch>, per_ep
             let _ = writeln!(s);
         }
     }
-    if let Some(b) = batch {
+    for b in batch {
         let _ = writeln!(
             s,
-            "`rtkwave batch` of {} baselines (the UPC pair, L1 and L1+L2, Standard and WAV, twice), wall time \
+            "`rtkwave batch` of {} baselines (the UPC pair, L1 and L1+L2, Standard and WAV, twice; {}), wall time \
              (best of the runs, one and two threads alternately){}:",
             b.baselines,
+            if b.distinct_files {
+                "each baseline names its own copy of the two observation files, so each parses its own"
+            } else {
+                "all name the same three files, parsed once by the batch"
+            },
             b.load_before.map(|l| format!(", load average {l:.2} before the runs")).unwrap_or_default()
         );
         let _ = writeln!(s);
@@ -593,6 +617,7 @@ fn whole_process_block(whole: Option<&[WholeRun]>, batch: Option<&Batch>, per_ep
             b.cpu_2_s,
             b.wall_1_s / b.wall_2_s
         );
+        let _ = writeln!(s);
     }
     s
 }

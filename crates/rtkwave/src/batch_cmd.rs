@@ -28,6 +28,11 @@
 //! the file sizes and options) and each thread takes the next one when it is free. A failing baseline does not stop the others:
 //! it is reported in its row of the table and the command fails at the end.
 //!
+//! Inputs: a file that several baselines name (typically the base station's observation file and the
+//! navigation file, shared by many rovers) is parsed once, before the baselines start, all such files in
+//! parallel ([`crate::parsed_files`]); the baselines use the parsed value, so their outputs are those of separate
+//! runs byte for byte. Files named once are read by their own baseline.
+//!
 //! Outputs: each worker stages a baseline's `.pos` and summary (`output::stage`) and hands them to a committer
 //! thread (`output::commit`: fsync, rename, directory sync) as soon as the baseline is done, so no worker waits
 //! for the disk. On this machine's ext4 the fsyncs of an 8-baseline batch took ≈ 0.1 s of each of the two
@@ -36,6 +41,8 @@
 
 use crate::cli::{Cli, Command};
 use crate::output::{commit, write_atomic, Staged};
+use crate::parsed_files::{FileKind, ParsedFiles};
+use crate::solve_cmd::SolveArgs;
 use crate::solve_summary::SolveSummary;
 use crate::Error;
 use clap::{Args, Parser};
@@ -332,17 +339,31 @@ fn estimated_cost(spec: &BaselineSpec, dir: &Path) -> f64 {
     (size(&spec.rover) + size(&spec.base)) * dual * wav
 }
 
-/// One baseline's `rtkwave solve`, its outputs staged for the committer thread.
-fn solve_one(
-    name: &str,
-    spec: &BaselineSpec,
-    dir: &Path,
-    out_dir: &Path,
-) -> Result<(SolveSummary, Vec<Staged>), String> {
+/// One baseline's `rtkwave solve` arguments, from its manifest entry (the same parser and checks as the command
+/// line).
+fn solve_args(name: &str, spec: &BaselineSpec, dir: &Path, out_dir: &Path) -> Result<SolveArgs, String> {
     let argv = spec.solve_command_line(name, dir, out_dir)?;
     let cli = Cli::try_parse_from(&argv).map_err(|e| format!("baseline {name:?}: {}", e.to_string().trim()))?;
     let Command::Solve(args) = cli.command else { return Err(format!("baseline {name:?}: not a solve")) };
-    crate::solve_cmd::run_staged(&args).map_err(|e| e.to_string())
+    Ok(*args)
+}
+
+/// One baseline's `rtkwave solve`, its outputs staged for the committer thread; the input files `parsed` holds
+/// are taken from it.
+fn solve_one(args: &Result<SolveArgs, String>, parsed: &ParsedFiles) -> Result<(SolveSummary, Vec<Staged>), String> {
+    let args = args.as_ref().map_err(Clone::clone)?;
+    crate::solve_cmd::run_staged_with(args, parsed).map_err(|e| e.to_string())
+}
+
+/// The input files named by more than one baseline, parsed once ([`ParsedFiles::read_shared`]).
+fn shared_inputs(args: &[Result<SolveArgs, String>]) -> ParsedFiles {
+    let mut named = Vec::new();
+    for a in args.iter().flatten() {
+        named.push((FileKind::Observation, a.run.rover.clone()));
+        named.push((FileKind::Observation, a.run.base.clone()));
+        named.push((FileKind::Navigation, a.run.nav.clone()));
+    }
+    ParsedFiles::read_shared(&named)
 }
 
 /// The committer thread: commits (`output::commit`: fsync, rename, directory sync) each baseline's staged
@@ -370,16 +391,20 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
     // one after the other while the other thread idled.
     let mut order: Vec<usize> = (0..baselines.len()).collect();
     order.sort_by(|&a, &b| estimated_cost(&baselines[b].1, &dir).total_cmp(&estimated_cost(&baselines[a].1, &dir)));
+    let args_of: Vec<Result<SolveArgs, String>> =
+        baselines.iter().map(|(name, spec)| solve_args(name, spec, &dir, &out_dir)).collect();
     let work = |to_commit: &mpsc::Sender<(usize, Vec<Staged>)>| -> Vec<BaselineResult> {
+        // Files several baselines name (a common base, the navigation file), parsed once and in parallel.
+        let parsed = shared_inputs(&args_of);
         let next = AtomicUsize::new(0);
         let slots: Vec<Mutex<Option<BaselineResult>>> = baselines.iter().map(|_| Mutex::new(None)).collect();
         rayon::scope(|s| {
             for _ in 0..rayon::current_num_threads().min(baselines.len()) {
                 s.spawn(|_| loop {
                     let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                    let (name, spec) = &baselines[k];
+                    let name = &baselines[k].0;
                     let t0 = Instant::now();
-                    let summary = solve_one(name, spec, &dir, &out_dir).map(|(summary, staged)| {
+                    let summary = solve_one(&args_of[k], &parsed).map(|(summary, staged)| {
                         // A closed channel (the committer gone) drops the staged files: reported below.
                         let _ = to_commit.send((k, staged));
                         summary
@@ -487,7 +512,7 @@ mod tests {
         // A missing file is an error of that baseline, not of the batch.
         std::fs::write(&p, "[[baseline]]\nname = \"lonely\"\nrover = \"r.obs\"\n").unwrap();
         let b = load_manifest(&p).unwrap();
-        let e = solve_one(&b[0].0, &b[0].1, &dir, &dir).unwrap_err();
+        let e = solve_one(&solve_args(&b[0].0, &b[0].1, &dir, &dir), &ParsedFiles::none()).unwrap_err();
         assert!(e.contains("no base"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -21,6 +21,7 @@
 //! - [`truth`]: static or trajectory truth for error statistics.
 //! - [`compare_cmd`]: `rtkwave compare`, Standard and WAV on the same data side by side.
 //! - [`batch_cmd`]: `rtkwave batch`, many baselines of a TOML manifest in parallel (rayon), one combined table.
+//! - [`parsed_files`]: RINEX files parsed once for several runs (a batch's shared base and navigation files).
 //! - [`report`]: the comparison report: the paper's Tables 2 and 3, LOM, baseline length, TTFF, truth errors.
 //! - [`plots`]: the comparison figures (plotters, PNG and SVG, bundled font).
 //! - [`progress`]: a progress bar on stderr when it is a terminal.
@@ -39,6 +40,7 @@ pub mod fix_validation;
 pub mod fixed_fmt;
 pub mod multipath;
 pub mod output;
+pub mod parsed_files;
 pub mod plots;
 pub mod pos;
 pub mod progress;

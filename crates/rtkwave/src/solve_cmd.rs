@@ -10,6 +10,7 @@ use crate::cli::parse_ecef;
 use crate::config::{Config, Freq, Mode, MultipathMethod};
 use crate::engine::{Engine, EpochSolution};
 use crate::output::{commit, stage, Staged};
+use crate::parsed_files::ParsedFiles;
 use crate::pos::{self, PosRecord, Quality};
 use crate::solve_summary::{SolveSummary, SummaryBuilder};
 use crate::truth::Truth;
@@ -20,6 +21,7 @@ use rtkwave_differencing::match_epochs;
 use rtkwave_orbit::{EphemerisStore, SppConfig, SppSolver};
 use rtkwave_rinex_io::{NavFile, ObsFile};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A base position further than this from the base's own single point solution is rejected, m.
 pub const MAX_BASE_SPP_OFFSET_M: f64 = 100.0;
@@ -263,12 +265,12 @@ impl SolveArgs {
 /// Everything read from the files.
 #[derive(Debug)]
 pub struct SolveInputs {
-    /// Rover observations.
-    pub rover: ObsFile,
-    /// Base observations.
-    pub base: ObsFile,
-    /// Navigation data.
-    pub nav: NavFile,
+    /// Rover observations (shared with other runs of a batch that name the same file).
+    pub rover: Arc<ObsFile>,
+    /// Base observations (shared likewise).
+    pub base: Arc<ObsFile>,
+    /// Navigation data (shared likewise).
+    pub nav: Arc<NavFile>,
     /// Base antenna position, ECEF m.
     pub base_pos_m: Ecef,
     /// Rover truth, if any.
@@ -279,9 +281,14 @@ pub struct SolveInputs {
 
 /// Reads the files named by `args` and settles the base position and the truth.
 pub fn load_inputs(args: &SolveArgs) -> Result<SolveInputs, Error> {
-    let rover = rtkwave_rinex_io::read_obs(&args.run.rover)?;
-    let base = rtkwave_rinex_io::read_obs(&args.run.base)?;
-    let nav = rtkwave_rinex_io::read_nav(&args.run.nav)?;
+    load_inputs_with(args, &ParsedFiles::none())
+}
+
+/// [`load_inputs`], taking the files `parsed` holds from it instead of reading them again (`rtkwave batch`).
+pub fn load_inputs_with(args: &SolveArgs, parsed: &ParsedFiles) -> Result<SolveInputs, Error> {
+    let rover = parsed.obs(&args.run.rover)?;
+    let base = parsed.obs(&args.run.base)?;
+    let nav = parsed.nav(&args.run.nav)?;
     let mut warnings = Vec::new();
     for (file, w) in
         rover.warnings.iter().map(|w| (&args.run.rover, w)).chain(base.warnings.iter().map(|w| (&args.run.base, w)))
@@ -438,7 +445,7 @@ fn display(p: &Path) -> String {
 
 /// Runs `rtkwave solve` (module docs).
 pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
-    let (summary, _inputs, staged) = run_with_inputs(args)?;
+    let (summary, _inputs, staged) = run_with_inputs(args, &ParsedFiles::none())?;
     commit(staged)?;
     Ok(summary)
 }
@@ -447,7 +454,12 @@ pub fn run(args: &SolveArgs) -> Result<SolveSummary, Error> {
 /// (`output::commit`), e.g. on another thread, as `rtkwave batch` does so that its workers do not wait for
 /// the disk.
 pub fn run_staged(args: &SolveArgs) -> Result<(SolveSummary, Vec<Staged>), Error> {
-    let (summary, _inputs, staged) = run_with_inputs(args)?;
+    run_staged_with(args, &ParsedFiles::none())
+}
+
+/// [`run_staged`] with the input files `parsed` holds taken from it ([`load_inputs_with`]).
+pub fn run_staged_with(args: &SolveArgs, parsed: &ParsedFiles) -> Result<(SolveSummary, Vec<Staged>), Error> {
+    let (summary, _inputs, staged) = run_with_inputs(args, parsed)?;
     Ok((summary, staged))
 }
 
@@ -456,16 +468,16 @@ pub fn run_staged(args: &SolveArgs) -> Result<(SolveSummary, Vec<Staged>), Error
 /// being freed one allocation at a time (≈ 3 % of the CPU of a 1 h L1+L2 run). Outputs are written and
 /// closed before it returns, as with [`run`].
 pub fn run_for_exit(args: &SolveArgs) -> Result<SolveSummary, Error> {
-    let (summary, inputs, staged) = run_with_inputs(args)?;
+    let (summary, inputs, staged) = run_with_inputs(args, &ParsedFiles::none())?;
     std::mem::forget(inputs);
     commit(staged)?;
     Ok(summary)
 }
 
 /// The run, its inputs and its outputs staged (not yet committed).
-fn run_with_inputs(args: &SolveArgs) -> Result<(SolveSummary, SolveInputs, Vec<Staged>), Error> {
+fn run_with_inputs(args: &SolveArgs, parsed: &ParsedFiles) -> Result<(SolveSummary, SolveInputs, Vec<Staged>), Error> {
     let cfg = args.config()?;
-    let inputs = load_inputs(args)?;
+    let inputs = load_inputs_with(args, parsed)?;
     let files = [display(&args.run.rover), display(&args.run.base), display(&args.run.nav)];
     let mut diag = args.diag.as_ref().map(|p| crate::diag::DiagWriter::new(p));
     let result = run_engine(&inputs, &cfg, files, args.run.baseline_length, |sol, engine| {
