@@ -82,7 +82,7 @@ fn simulated(name: &str) -> Option<PathBuf> {
 fn inject(inputs: &mut SolveInputs, sat: SatId, phase_m: f64, code_m: f64, period_s: f64) {
     let lambda_l1 = rtkwave_core::constants::GPS_L1_WAVELENGTH_M;
     let t0 = inputs.rover.epochs[0].time;
-    for e in &mut inputs.rover.epochs {
+    for e in &mut std::sync::Arc::make_mut(&mut inputs.rover).epochs {
         let w = (2.0 * std::f64::consts::PI * e.time.diff_s(t0) / period_s).sin();
         for s in e.sats.iter_mut().filter(|s| s.sat == sat) {
             for (code, v) in s.signals.iter_mut().filter(|(c, _)| c.band() == b'1') {

@@ -201,11 +201,12 @@ fn epochs_without_enough_satellites_are_counted_and_the_run_goes_on() {
     // ambiguity restarts and the float is biased by code multipath for minutes: the success-rate gate must keep
     // the ratio test from accepting wrong integers); epochs 200..205: the base has
     // satellites the rover does not see (no common satellites).
-    for e in &mut inputs.rover.epochs[100..110] {
+    // (`make_mut`: the files are shared values; this run's are its own, so no copy is made.)
+    for e in &mut std::sync::Arc::make_mut(&mut inputs.rover).epochs[100..110] {
         e.sats.truncate(3);
     }
-    for e in &mut inputs.base.epochs[200..205] {
-        let rover_sats: Vec<_> = inputs.rover.epochs[200].sats.iter().map(|s| s.sat).collect();
+    let rover_sats: Vec<_> = inputs.rover.epochs[200].sats.iter().map(|s| s.sat).collect();
+    for e in &mut std::sync::Arc::make_mut(&mut inputs.base).epochs[200..205] {
         e.sats.retain(|s| !rover_sats.contains(&s.sat));
     }
     let files = [String::from("rover"), String::from("base"), String::from("nav")];
