@@ -5,6 +5,11 @@
 //! Workloads: `update_l1`, `update_l1l2` (and `fill_l1`, `fill_l1l2`: the same without the update), `lambda8`, `lambda16`, `lambda24`, `resolve16`,
 //! and the engine epoch (`benches/engine_epoch.rs`): `engine_fill` (rows by `push_dd_row`; `engine_fill_seq`: by `push_row` + `set_h`), `engine_update` (fill + update),
 //! `engine_resolve` (update once, then resolves), `engine_lambda` (LAMBDA alone on that epoch's Q_â), `engine_all` (fill + update + resolve).
+//!
+//! Recorded problems: `dump_lambda` / `dump_lambda_plain` solve, one per iteration in turn, the (â, Q_â) of a
+//! file named by `RTKWAVE_LAMBDA_DUMP` (records of little-endian f64: n, â (n), Q_â column-major (n²); e.g.
+//! every epoch's last resolve of a real run, written through `Engine::last_fix`), with and without the
+//! LᵀDL's pivoting; `dump_compare` compares the two on every record (candidates, norms, ratio, success rate).
 
 #[path = "../benches/problems.rs"]
 mod problems;
@@ -66,6 +71,20 @@ fn main() {
             let mut lam = Lambda::with_capacity(96, 100_000);
             Box::new(move || lam.solve(black_box(&a), q.as_ref()).unwrap().ratio)
         }
+        "dump_lambda" | "dump_lambda_plain" => {
+            let probs = load_dump();
+            let mut lam = Lambda::with_capacity(96, 100_000).with_pivoting(which == "dump_lambda");
+            let mut k = 0;
+            Box::new(move || {
+                let (a, q) = &probs[k % probs.len()];
+                k += 1;
+                lam.solve(black_box(a), q.as_ref()).map_or(0.0, |s| s.ratio)
+            })
+        }
+        "dump_compare" => {
+            dump_compare(&load_dump());
+            return;
+        }
         "engine_all" => {
             let mut e = EngineProblem::new();
             Box::new(move || e.update() + e.resolve())
@@ -111,4 +130,68 @@ fn main() {
         done += k;
     }
     println!("{which} x{iters}: best batch {:.3} µs/iteration, checksum {acc}", best / 1e3);
+}
+
+/// The recorded problems of `RTKWAVE_LAMBDA_DUMP` (see the module docs).
+fn load_dump() -> Vec<(Vec<f64>, rtkwave_kalman::faer::Mat<f64>)> {
+    let path = std::env::var("RTKWAVE_LAMBDA_DUMP").expect("RTKWAVE_LAMBDA_DUMP names the recorded problems");
+    let bytes = std::fs::read(&path).expect("readable dump");
+    let v: Vec<f64> = bytes.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < v.len() {
+        let n = v[i] as usize;
+        let a = v[i + 1..i + 1 + n].to_vec();
+        let q = rtkwave_kalman::faer::Mat::from_fn(n, n, |r, c| v[i + 1 + n + r + c * n]);
+        out.push((a, q));
+        i += 1 + n + n * n;
+    }
+    out
+}
+
+/// Pivoted against plain LᵀDL on every recorded problem.
+fn dump_compare(probs: &[(Vec<f64>, rtkwave_kalman::faer::Mat<f64>)]) {
+    let mut p = Lambda::with_capacity(96, 100_000).with_pivoting(true);
+    let mut o = Lambda::with_capacity(96, 100_000).with_pivoting(false);
+    let (mut same, mut diff, mut norm_rel, mut ratio_rel, mut ps_abs, mut flips, mut its) =
+        (0, 0, 0f64, 0f64, 0f64, 0, [0usize; 2]);
+    let mut nsum = 0;
+    for (a, q) in probs {
+        let (Ok(sp), Ok(so)) = (p.solve(a, q.as_ref()), o.solve(a, q.as_ref())) else {
+            println!("solve failed on one of the two");
+            continue;
+        };
+        nsum += a.len();
+        if p.best() == o.best() && p.second() == o.second() {
+            same += 1;
+        } else {
+            diff += 1;
+            println!("candidates differ: n {} norms {:?} vs {:?}", a.len(), sp.squared_norms, so.squared_norms);
+        }
+        for k in 0..2 {
+            norm_rel =
+                norm_rel.max((sp.squared_norms[k] - so.squared_norms[k]).abs() / so.squared_norms[k].max(1e-300));
+        }
+        ratio_rel = ratio_rel.max((sp.ratio - so.ratio).abs() / so.ratio);
+        ps_abs = ps_abs.max((sp.bootstrap_success_rate - so.bootstrap_success_rate).abs());
+        if (sp.bootstrap_success_rate < 0.999) != (so.bootstrap_success_rate < 0.999) {
+            flips += 1;
+            println!(
+                "P_s gate (0.999) flips: {} vs {} (n {}, ratio {})",
+                sp.bootstrap_success_rate,
+                so.bootstrap_success_rate,
+                a.len(),
+                so.ratio
+            );
+        }
+        its[0] += sp.iterations;
+        its[1] += so.iterations;
+    }
+    println!(
+        "{} problems (mean n {:.1}): candidates same {same}, differ {diff}; max rel norm diff {norm_rel:e}, ratio {ratio_rel:e}; max |dP_s| {ps_abs:e}, 0.999-gate flips {flips}; search iterations pivoted {} plain {}",
+        probs.len(),
+        nsum as f64 / probs.len() as f64,
+        its[0],
+        its[1]
+    );
 }

@@ -3,7 +3,9 @@
 //! Teunissen (1995, *J. Geodesy* 70:65–82) with the modified search of Chang, Yang & Zhou (2005, MLAMBDA,
 //! *J. Geodesy* 79:552–565), in the formulation of de Jonge & Tiberius (1996, LGR-12):
 //!
-//! 1. Q_â = Lᵀ D L, L unit lower triangular, D diagonal (`ltdl`).
+//! 1. Πᵀ Q_â Π = Lᵀ D L, L unit lower triangular, D diagonal, Π the permutation of symmetric minimum
+//!    pivoting (Chang, Yang & Zhou 2005, §3.1: at each step of the factorisation, from the last row up, the
+//!    smallest conditional variance left is taken as the pivot; `ltdl`, `pivot_min`). Z starts as Π.
 //! 2. Integer Gauss transformations (|L_ij| ≤ ½ after rounding) and neighbour permutations whenever
 //!    D_j + L²_{j+1,j} D_{j+1} < D_{j+1} give a unimodular Z with ẑ = Zᵀâ and Q_ẑ = ZᵀQ_âZ = Lᵀ D L (new L, D)
 //!    nearly diagonal and D nearly sorted (an LLL-type reduction); done in the cheaper MLAMBDA order
@@ -18,13 +20,40 @@
 //! [`RATIO_MAX`] as RTKLIB does), and the bootstrapped success rate P_s = Π_i (2Φ(1/(2√d_i)) − 1) of the
 //! decorrelated conditional variances d_i (Teunissen 1998), a sharp lower bound of the ILS success rate.
 //!
+//! The search runs on the fractional parts: â = round(â) + f (f = â − round(â), exact, |f| ≤ ½),
+//! ẑ_f = Zᵀ f, ǎ = round(â) + Z⁻ᵀ ž_f. The ILS problem is invariant under the integer shift (the same
+//! minimisers and norms), and ẑ_f loses no digits to |â| (10⁶–10⁷ cycles for real DD ambiguities) times
+//! the entries of Z: with ẑ = Zᵀâ on the whole â the previous implementation returned, on a few very
+//! ill-conditioned problems (n ≥ 24, σ ≥ 0.3 m in `tests/lambda.rs`), candidates that are not ILS
+//! minimisers at all.
+//!
 //! All buffers are preallocated for `n_max`; [`Lambda::solve`] does not allocate.
+//!
+//! # Pivoting (session 5)
+//!
+//! On dual-frequency DD ambiguities (L1 and L2 of the same satellite pairs: nearly collinear columns) the
+//! unpivoted LᵀDL leaves D far from the decreasing order that the reduction establishes, and the reduction
+//! needs many permutations: on the UPC L1+L2 run (3 596 resolves, every epoch's last (â, Q_â) recorded,
+//! mean n = 12.6) 96 permutations and 106 non-zero Gauss steps per solve without pivoting, 43 and 87 with
+//! it. Instructions per solve on those recorded problems (`examples/profile dump_lambda{,_plain}`,
+//! callgrind): 40 806 (no pivoting, the previous solver) → 32 934. The reduced basis is another one (so
+//! are D and the bootstrapped success rate computed from it: on UPC every P_s is 1 to the last bit either
+//! way, and no 0.999 gate changes on the recorded problems); the candidates are the same on all 3 596
+//! (`dump_compare`), the norms to rounding; the four UPC `.pos` files are byte-identical.
+//! [`Lambda::with_pivoting`]`(false)` keeps the unpivoted order: then L, D and Z are bit for bit those of
+//! the previous implementation (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`).
+//!
+//! Not kept: a wide-lane pre-transformation (N1 − N2 and N2 per satellite pair, composed into Z, then the
+//! pivoted LᵀDL): on the recorded problems where the L1/L2 pairing is visible (142 of 360 sampled) it cuts
+//! the permutations only from 74.6 to 66.5 per solve over pivoting alone, and needs the pairing, which the
+//! solver does not know (prototype, not implemented).
 //!
 //! Layout (performance): L, Z and Z⁻ᵀ live in compact column-major buffers whose stride is n rounded up to a
 //! multiple of 4 (not the capacity), rows n.. zero, so the Gauss column operations, the L column swap of a
 //! permutation, the LᵀDL row updates and the back-transformation run on whole 4-wide chunks (one vector
-//! multiply and add each). The arithmetic is element for element that of the previous implementation:
-//! results bit-identical to it (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`). Instructions per
+//! multiply and add each). The arithmetic of the reduction is element for element that of the previous
+//! implementation: without pivoting, L, D and Z bit-identical to it (`tests/lambda.rs`, against
+//! `tests/common/lambda_v1.rs`). Instructions per
 //! solve (callgrind, `examples/profile <workload> 1000` minus the set-up run with 0 iterations), before →
 //! after: engine epoch `engine_lambda` (q = 12, capacity 96) 56.1k → 30.7k, `engine_resolve` 70.4k → 45.0k,
 //! `lambda8` 37.2k → 22.4k, `lambda16` 148.9k → 90.9k, `lambda24` 441.3k → 292.0k. The reduction and the
@@ -88,10 +117,20 @@ pub struct Lambda {
     z: Vec<f64>,
     w: Vec<f64>,
     zcol: Vec<usize>,
+    /// Symmetric minimum pivoting in the LᵀDL (see [`Lambda::with_pivoting`]).
+    pivoting: bool,
+    /// The LᵀDL's permutation: position j of the permuted problem holds ambiguity `perm[j]` of â.
+    perm: Vec<usize>,
     /// Z and Z⁻ᵀ in logical order, formed on request after a solve.
     z_out: OnceLock<Vec<f64>>,
     w_out: OnceLock<Vec<f64>>,
+    /// ẑ_f = Zᵀ f of the fractional parts f = â − round(â) (exact), which the search runs on.
     zhat: Vec<f64>,
+    /// round(â) and f = â − round(â) of the last solve (â = round(â) + f exactly).
+    shift: Vec<f64>,
+    frac: Vec<f64>,
+    /// ẑ = Zᵀ â, formed on request after a solve.
+    zhat_out: OnceLock<Vec<f64>>,
     /// Search: S row-major (row k holds the partial sums of level k), and L row-major (row k = L[k, ..k]).
     s: Vec<f64>,
     lrow: Vec<f64>,
@@ -119,9 +158,14 @@ impl Lambda {
             z: vec![0.0; np * np],
             w: vec![0.0; np * np],
             zcol: (0..n).collect(),
+            pivoting: true,
+            perm: (0..n).collect(),
             z_out: OnceLock::new(),
             w_out: OnceLock::new(),
             zhat: vec![0.0; n],
+            shift: vec![0.0; n],
+            frac: vec![0.0; n],
+            zhat_out: OnceLock::new(),
             s: vec![0.0; np * np],
             lrow: vec![0.0; n * n],
             dist: vec![0.0; n],
@@ -132,6 +176,14 @@ impl Lambda {
             fixed: Buf::new(n, 2),
             acc: vec![0.0; 2 * np],
         }
+    }
+
+    /// Whether the LᵀDL orders the ambiguities by symmetric minimum pivoting (default: yes; see the module
+    /// docs). Without it the ambiguities are reduced in the order given, as in the LAMBDA of de Jonge &
+    /// Tiberius (1996) and RTKLIB: the same integer answer, another reduced basis.
+    pub fn with_pivoting(mut self, pivoting: bool) -> Self {
+        self.pivoting = pivoting;
+        self
     }
 
     /// Capacity (maximum n).
@@ -224,9 +276,18 @@ impl Lambda {
         MatRef::from_column_major_slice(w, n, n)
     }
 
-    /// Decorrelated float ambiguities ẑ = Zᵀ â.
+    /// Decorrelated float ambiguities ẑ = Zᵀ â. Formed on the first call after a solve (one allocation; the
+    /// search itself runs on Zᵀ (â − round(â)), see [`Lambda::solve`]'s module docs).
     pub fn decorrelated_float(&self) -> &[f64] {
-        &self.zhat[..self.n]
+        let (n, ld) = (self.n, self.ld);
+        self.zhat_out.get_or_init(|| {
+            (0..n)
+                .map(|j| {
+                    let c = self.zcol[j] * ld;
+                    self.z[c..c + n].iter().zip(self.shift.iter().zip(&self.frac)).map(|(z, (r, f))| z * (r + f)).sum()
+                })
+                .collect()
+        })
     }
 
     /// Conditional variances d_i of the decorrelated ambiguities (Q_ẑ = Lᵀ diag(d) L).
@@ -266,6 +327,7 @@ impl Lambda {
         self.ld = ld;
         let _ = self.z_out.take();
         let _ = self.w_out.take();
+        let _ = self.zhat_out.take();
         match ld / 4 {
             1 => self.decorrelate::<1, AVX>(q)?,
             2 => self.decorrelate::<2, AVX>(q)?,
@@ -277,10 +339,16 @@ impl Lambda {
             8 => self.decorrelate::<8, AVX>(q)?,
             _ => self.decorrelate::<0, AVX>(q)?,
         }
-        // ẑ = Zᵀ â.
+        // â = round(â) + f (f exact, |f| ≤ ½) and ẑ_f = Zᵀ f: the ILS problem is the same up to the integer
+        // shift round(â) (ǎ = round(â) + ǎ_f, the same norms), and ẑ_f has no digits lost to |â| (≈ 10⁶–10⁷
+        // cycles for real DD ambiguities) times the entries of Z.
+        for ((r, f), &a) in self.shift[..n].iter_mut().zip(&mut self.frac[..n]).zip(a_hat) {
+            *r = a.round();
+            *f = a - *r;
+        }
         for j in 0..n {
             let c = self.zcol[j] * ld;
-            self.zhat[j] = self.z[c..c + n].iter().zip(a_hat).map(|(z, a)| z * a).sum();
+            self.zhat[j] = self.z[c..c + n].iter().zip(&self.frac[..n]).map(|(z, f)| z * f).sum();
         }
         let (norms, iterations) = self.search()?;
         // ǎ = Z⁻ᵀ ž (logical column k of W is physical column zcol[k]).
@@ -297,8 +365,9 @@ impl Lambda {
             unsafe { chunk_axpy2(acc0.as_mut_ptr(), acc1.as_mut_ptr(), w.as_ptr(), u0, u1, ld / 4) };
         }
         for i in 0..n {
-            self.fixed.set(i, 0, acc0[i].round());
-            self.fixed.set(i, 1, acc1[i].round());
+            let r = self.shift[i];
+            self.fixed.set(i, 0, acc0[i].round() + r);
+            self.fixed.set(i, 1, acc1[i].round() + r);
         }
         Ok((norms, iterations))
     }
@@ -306,7 +375,8 @@ impl Lambda {
     /// LᵀDL of Q_â and the reduction, for `C` = ld/4 chunks per column (0: any, at run time).
     #[inline(always)]
     fn decorrelate<const C: usize, const AVX: bool>(&mut self, q: MatRef<'_, f64>) -> Result<()> {
-        ltdl::<C>(q, &mut self.l, self.ld, &mut self.d, &mut self.s)?;
+        let perm = if self.pivoting { Some(&mut self.perm[..]) } else { None };
+        ltdl::<C>(q, &mut self.l, self.ld, &mut self.d, &mut self.s, perm)?;
         self.reduction::<C, AVX>();
         Ok(())
     }
@@ -406,10 +476,12 @@ impl Lambda {
                 && self.d.len() >= n,
             "reduction: capacity"
         );
+        // Z = W = Π (the LᵀDL's permutation: column j is e_perm[j]; Π⁻ᵀ = Π), or the identity.
         for b in [&mut self.z, &mut self.w] {
             b[..n * ld].fill(0.0);
             for j in 0..n {
-                b[j * ld + j] = 1.0;
+                let i = if self.pivoting { self.perm[j] } else { j };
+                b[j * ld + i] = 1.0;
             }
         }
         for (j, c) in self.zcol[..n].iter_mut().enumerate() {
@@ -657,6 +729,7 @@ pub(crate) fn ltdl<const C: usize>(
     ld: usize,
     d: &mut [f64],
     scratch: &mut [f64],
+    mut perm: Option<&mut [usize]>,
 ) -> Result<()> {
     let n = q.nrows();
     assert!(
@@ -666,9 +739,15 @@ pub(crate) fn ltdl<const C: usize>(
             && ld.is_multiple_of(4)
             && scratch.len() >= ld * ld
             && l.len() >= ld * n
-            && d.len() >= n,
+            && d.len() >= n
+            && perm.as_ref().is_none_or(|p| p.len() >= n),
         "ltdl: capacity"
     );
+    if let Some(p) = perm.as_deref_mut() {
+        for (j, v) in p[..n].iter_mut().enumerate() {
+            *v = j;
+        }
+    }
     let a = &mut scratch[..ld * ld];
     // A = sym(Q), lower triangle, row-major. The sum of all q_ij + q_ji is finite unless an entry is not
     // (or the sum overflows): only then is Q_â scanned for the non-finite entry to report.
@@ -701,6 +780,10 @@ pub(crate) fn ltdl<const C: usize>(
     for i in (0..n).rev() {
         // SAFETY (raw accesses below): row i and the rows j < i lie in `a` (ld² values); chunk ranges end at
         // pad4(j + 1) ≤ ld within a row; rows j and i are distinct.
+        if let Some(perm) = perm.as_deref_mut() {
+            // SAFETY: indices < n ≤ ld (asserted above).
+            unsafe { pivot_min(ap, ld, n, i, perm) };
+        }
         let row_i = unsafe { ap.add(i * ld) };
         let di = unsafe { *row_i.add(i) };
         if !(di > 0.0) || !di.is_finite() {
@@ -745,6 +828,45 @@ pub(crate) fn ltdl<const C: usize>(
     Ok(())
 }
 
+/// Symmetric minimum pivoting at step i of the LᵀDL (Chang, Yang & Zhou 2005, §3.1): the smallest
+/// diagonal entry of the leading (i+1) × (i+1) Schur complement (the first such index) is swapped into
+/// position i, so that d_i is the smallest conditional variance left and D comes out nearly decreasing
+/// (what the reduction would otherwise reach by permutations). Swaps rows and columns p, i of the leading
+/// block (lower triangle, row-major, stride `ld`), columns p, i of the finished rows i+1..n of L, and
+/// perm[p], perm[i].
+///
+/// # Safety
+/// `a` holds n rows of stride `ld` ≥ n; i < n ≤ perm.len().
+#[inline(always)]
+unsafe fn pivot_min(a: *mut f64, ld: usize, n: usize, i: usize, perm: &mut [usize]) {
+    let at = |r: usize, c: usize| a.wrapping_add(r * ld + c);
+    let mut p = i;
+    // SAFETY (all raw accesses): row and column indices < n ≤ ld (caller's contract).
+    unsafe {
+        let mut m = *at(i, i);
+        for k in 0..i {
+            let v = *at(k, k);
+            if v < m {
+                (p, m) = (k, v);
+            }
+        }
+        if p == i {
+            return;
+        }
+        for c in 0..p {
+            core::ptr::swap(at(p, c), at(i, c));
+        }
+        core::ptr::swap(at(p, p), at(i, i));
+        for r in p + 1..i {
+            core::ptr::swap(at(r, p), at(i, r));
+        }
+        for r in i + 1..n {
+            core::ptr::swap(at(r, p), at(r, i));
+        }
+    }
+    perm.swap(p, i);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -763,7 +885,7 @@ mod tests {
         let q = Mat::from_fn(3, 3, |i, j| [[6.290, 5.978, 0.544], [5.978, 6.292, 2.340], [0.544, 2.340, 6.288]][i][j]);
         let mut l = vec![0.0; 16];
         let mut d = vec![0.0; 3];
-        ltdl::<1>(q.as_ref(), &mut l, 4, &mut d, &mut [0.0; 16]).unwrap();
+        ltdl::<1>(q.as_ref(), &mut l, 4, &mut d, &mut [0.0; 16], None).unwrap();
         let lv = MatRef::from_column_major_slice_with_stride(&l[..11], 3, 3, 4);
         let r = reconstruct(lv, &d);
         for i in 0..3 {
@@ -773,6 +895,65 @@ mod tests {
                 if j > i {
                     assert_eq!(lv[(i, j)], 0.0);
                 }
+            }
+        }
+    }
+
+    /// With pivoting the factors are those of Πᵀ Q Π (Π the reported permutation), the last pivot is the
+    /// smallest diagonal entry of Q, and every pivot is the smallest conditional variance left at its step.
+    #[test]
+    #[allow(clippy::needless_range_loop)]
+    fn pivoted_ltdl_reconstructs_the_permuted_matrix() {
+        let n = 7;
+        let g: Vec<f64> = (0..n * 3).map(|k| ((k * 37 % 23) as f64 - 11.0) * 0.3).collect();
+        let q = Mat::from_fn(n, n, |i, j| {
+            (0..3).map(|k| g[i * 3 + k] * g[j * 3 + k]).sum::<f64>() + if i == j { 0.05 + 0.01 * i as f64 } else { 0.0 }
+        });
+        let (mut l, mut d, mut perm) = (vec![0.0; 64], vec![0.0; n], vec![0usize; n]);
+        ltdl::<2>(q.as_ref(), &mut l, 8, &mut d, &mut [0.0; 64], Some(&mut perm)).unwrap();
+        let mut seen = perm.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..n).collect::<Vec<_>>());
+        assert_ne!(perm, (0..n).collect::<Vec<_>>(), "this Q needs pivoting");
+        let lv = MatRef::from_column_major_slice_with_stride(&l[..6 * 8 + 7], n, n, 8);
+        let r = reconstruct(lv, &d);
+        for i in 0..n {
+            for j in 0..n {
+                assert!((r[(i, j)] - q[(perm[i], perm[j])]).abs() < 1e-12 * (1.0 + q[(perm[i], perm[j])].abs()));
+            }
+        }
+        let min_diag = (0..n).map(|i| q[(i, i)]).fold(f64::INFINITY, f64::min);
+        assert_eq!(d[n - 1], min_diag);
+        // d_i = the smallest conditional variance of the ambiguities 0..=i given those after i: the variance
+        // of ambiguity k (k ≤ i) conditioned on i+1..n is 1 / (Q_sub⁻¹)_kk, with Q_sub the block of 0..=i
+        // conditioned (the Schur complement), equal to that of the factor when k = i.
+        for i in 0..n {
+            // Schur complement diagonal: Q_kk − Q_k,R Q_RR⁻¹ Q_R,k over R = i+1..n (permuted indices), by
+            // Gaussian elimination on [Q_RR | Q_R,k].
+            let sc = |k: usize| {
+                let rest: Vec<usize> = (i + 1..n).map(|r| perm[r]).collect();
+                let m = rest.len();
+                let mut a: Vec<Vec<f64>> = (0..m)
+                    .map(|r| (0..m).map(|c| q[(rest[r], rest[c])]).chain([q[(rest[r], perm[k])]]).collect())
+                    .collect();
+                for c in 0..m {
+                    for r in c + 1..m {
+                        let f = a[r][c] / a[c][c];
+                        for t in c..=m {
+                            a[r][t] -= f * a[c][t];
+                        }
+                    }
+                }
+                let mut x = vec![0.0; m];
+                for r in (0..m).rev() {
+                    x[r] = (a[r][m] - (r + 1..m).map(|t| a[r][t] * x[t]).sum::<f64>()) / a[r][r];
+                }
+                q[(perm[k], perm[k])] - (0..m).map(|r| q[(rest[r], perm[k])] * x[r]).sum::<f64>()
+            };
+            let di = sc(i);
+            assert!((di - d[i]).abs() < 1e-10 * di, "d_{i}");
+            for k in 0..i {
+                assert!(sc(k) >= di * (1.0 - 1e-12), "pivot {i} not the smallest: {k}");
             }
         }
     }

@@ -9,7 +9,7 @@ use lambda_v1::LambdaV1;
 
 use proptest::prelude::*;
 use rtkwave_kalman::faer::Mat;
-use rtkwave_kalman::{bootstrap_success_rate, Lambda};
+use rtkwave_kalman::{bootstrap_success_rate, IlsSummary, Lambda, RATIO_MAX};
 
 /// Inverse of a small SPD matrix by Gauss–Jordan (independent of the crate's code).
 fn norm2(qi: &Mat<f64>, a: &[f64], z: &[f64]) -> f64 {
@@ -313,26 +313,22 @@ fn gnss_problem(n: usize, seed: u64, sigma_m: f64) -> (Vec<f64>, Mat<f64>) {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
 
-    /// The rewritten solver reproduces the previous implementation bit for bit — same reduced factors and Z,
-    /// same candidates, squared norms and ratio — and its bootstrapped success rate to 1e-13, on GNSS-like
+    /// Without the LᵀDL's pivoting, the rewritten solver reproduces the previous implementation bit for bit in
+    /// the reduction — same reduced factors and Z — and the same candidates; squared norms and ratio to rounding — and its bootstrapped success rate to 1e-13, on GNSS-like
     /// problems of up to 32 ambiguities (beyond brute force) and on the generic small ones.
     #[test]
     fn identical_to_the_previous_implementation(seed in any::<u64>(), n in 2usize..=32, sigma_cm in 1u32..40) {
         let (a, q) = gnss_problem(n, seed, f64::from(sigma_cm) * 0.01);
-        let mut new = Lambda::with_capacity(32, 1_000_000);
+        let mut new = Lambda::with_capacity(32, 1_000_000).with_pivoting(false);
         let mut old = LambdaV1::with_capacity(32, 1_000_000);
         let (sn, so) = (new.solve(&a, q.as_ref()), old.solve(&a, q.as_ref()));
         prop_assert_eq!(sn.is_ok(), so.is_ok());
         let (Ok(sn), Ok(so)) = (sn, so) else { return Ok(()) };
-        prop_assert_eq!(new.best(), old.best());
-        prop_assert_eq!(new.second(), old.second());
-        prop_assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits());
-        prop_assert_eq!(sn.squared_norms[1].to_bits(), so.squared_norms[1].to_bits());
-        prop_assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits());
+        // The search runs on Zᵀ(â − round(â)) (v1: Zᵀâ): norms and ratio to rounding, not to the bit.
+        same_candidates((&sn, &new), (&so, &old), (&a, &q))?;
         // The success rate now evaluates its factors through erf directly (stats::erf_nonnegative, 2e-15 of
         // the incomplete-gamma route per factor): up to 32 factors near 1.
         prop_assert!((sn.bootstrap_success_rate - so.bootstrap_success_rate).abs() <= 1e-13 * so.bootstrap_success_rate);
-        prop_assert_eq!(sn.iterations, so.iterations);
         prop_assert_eq!(new.conditional_variances(), old.conditional_variances());
         let z = new.z_matrix();
         for i in 0..n {
@@ -344,24 +340,21 @@ proptest! {
 
     #[test]
     fn identical_to_the_previous_implementation_small((a, q) in spd_strategy()) {
-        let mut new = Lambda::with_capacity(4, 1_000_000);
+        let mut new = Lambda::with_capacity(4, 1_000_000).with_pivoting(false);
         let mut old = LambdaV1::with_capacity(4, 1_000_000);
         let (sn, so) = (new.solve(&a, q.as_ref()).unwrap(), old.solve(&a, q.as_ref()).unwrap());
-        prop_assert_eq!(new.best(), old.best());
-        prop_assert_eq!(new.second(), old.second());
-        prop_assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits());
-        prop_assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits());
+        same_candidates((&sn, &new), (&so, &old), (&a, &q))?;
         prop_assert!((sn.bootstrap_success_rate - so.bootstrap_success_rate).abs() <= 1e-13 * so.bootstrap_success_rate);
     }
 }
 
-/// The engine sizes its solver for 96 ambiguities and solves q ≈ 8–16 (the buffers' stride follows q, not the
+/// Without pivoting: the engine sizes its solver for 96 ambiguities and solves q ≈ 8–16 (the buffers' stride follows q, not the
 /// capacity; n > 32 takes the reduction with a run-time chunk count): same results as the previous
 /// implementation, bit for bit, with the candidates from Z⁻ᵀ, and the
 /// solver reused across sizes (stale values in the padded buffers must not leak into the next solve).
 #[test]
 fn identical_to_the_previous_implementation_engine_capacity() {
-    let mut new = Lambda::with_capacity(96, 100_000);
+    let mut new = Lambda::with_capacity(96, 100_000).with_pivoting(false);
     let mut old = LambdaV1::with_capacity(96, 100_000);
     for (t, n) in [12usize, 5, 14, 16, 9, 13, 3, 24, 12, 7, 36, 40, 12].into_iter().enumerate() {
         let sigma_m = if n > 32 { 0.02 } else { 0.05 + 0.03 * t as f64 };
@@ -369,15 +362,196 @@ fn identical_to_the_previous_implementation_engine_capacity() {
         let (sn, so) = (new.solve(&a, q.as_ref()).unwrap(), old.solve(&a, q.as_ref()).unwrap());
         assert_eq!(new.best(), old.best(), "n = {n}");
         assert_eq!(new.second(), old.second(), "n = {n}");
-        assert_eq!(sn.squared_norms[0].to_bits(), so.squared_norms[0].to_bits(), "n = {n}");
-        assert_eq!(sn.squared_norms[1].to_bits(), so.squared_norms[1].to_bits(), "n = {n}");
-        assert_eq!(sn.ratio.to_bits(), so.ratio.to_bits(), "n = {n}");
-        assert_eq!(sn.iterations, so.iterations, "n = {n}");
+        norms_to_rounding(&sn, &so, (&a, &q), &new).unwrap_or_else(|e| panic!("n = {n}: {e}"));
         assert_eq!(new.conditional_variances(), old.conditional_variances(), "n = {n}");
         let (z, w) = (new.z_matrix().to_owned(), new.z_inverse_transpose().to_owned());
         for i in 0..n {
             for j in 0..n {
                 assert_eq!(z[(i, j)], old.z_entry(i, j), "n = {n}");
+                let zw: f64 = (0..n).map(|k| z[(k, i)] * w[(k, j)]).sum();
+                assert_eq!(zw, if i == j { 1.0 } else { 0.0 }, "Zᵀ Z⁻ᵀ = I, n = {n}");
+            }
+        }
+    }
+}
+
+/// (â − z)ᵀ Q⁻¹ (â − z) to a few ulps of Σ |r_i x_i| (r = â − z, x = Q⁻¹ r): x from the Gauss–Jordan
+/// inverse with two steps of iterative refinement, the dot product compensated (Neumaier). The plain
+/// quadratic form with the explicit inverse loses up to 1e-5 relative on the ill-conditioned problems here
+/// (|r| of tens of cycles along the geometry directions, Q⁻¹ entries of 10³).
+fn reference_norm(q: &Mat<f64>, qi: &Mat<f64>, a: &[f64], z: &[f64]) -> f64 {
+    let n = a.len();
+    let r: Vec<f64> = (0..n).map(|i| a[i] - z[i]).collect();
+    let dot = |u: &[f64], v: &[f64]| {
+        let (mut s, mut c) = (0.0f64, 0.0f64);
+        for (x, y) in u.iter().zip(v) {
+            let (p, e) = (x * y, x.mul_add(*y, -(x * y)));
+            let t = s + p;
+            c += if s.abs() >= p.abs() { (s - t) + p } else { (p - t) + s } + e;
+            s = t;
+        }
+        s + c
+    };
+    let mut x: Vec<f64> = (0..n).map(|i| dot(&(0..n).map(|j| qi[(i, j)]).collect::<Vec<_>>(), &r)).collect();
+    for _ in 0..2 {
+        let res: Vec<f64> = (0..n).map(|i| r[i] - dot(&(0..n).map(|j| q[(i, j)]).collect::<Vec<_>>(), &x)).collect();
+        for i in 0..n {
+            x[i] += dot(&(0..n).map(|j| qi[(i, j)]).collect::<Vec<_>>(), &res);
+        }
+    }
+    dot(&r, &x)
+}
+
+/// The squared norms and the ratio of `sn` (this crate) equal to rounding: those of the problem the solver
+/// actually solved. Its reduced factors are those of Zᵀ Q Z + ΔQ (ΔQ = Lᵀ D L − Zᵀ Q Z, the reduction's
+/// backward error, evaluated here: on the ill-conditioned problems of `gnss_problem` the lazy size
+/// reduction's growth of L makes it up to 1e-6 against d_i of 1e-3, in this solver and in the previous
+/// one alike), so each norm q_k = e_kᵀ (Zᵀ Q Z)⁻¹ e_k (e_k = Zᵀ(â − ǎ_k)) may be off by
+/// |x_kᵀ ΔQ x_k| ≤ ‖ΔQ‖_∞ ‖x_k‖² to first order (x_k = (Lᵀ D L)⁻¹ e_k). The reference is [`reference_norm`];
+/// the tolerance twice that bound plus 1e-10 (1 + q₂), or the error of `so` (the previous implementation)
+/// if larger.
+fn norms_to_rounding(
+    sn: &IlsSummary,
+    so: &IlsSummary,
+    (a, q): (&[f64], &Mat<f64>),
+    lam: &Lambda,
+) -> Result<[f64; 2], TestCaseError> {
+    let n = a.len();
+    let qi = inverse(q);
+    let cands = [lam.best().to_vec(), lam.second().to_vec()];
+    let direct = [reference_norm(q, &qi, a, &cands[0]), reference_norm(q, &qi, a, &cands[1])];
+    let z = lam.z_matrix().to_owned();
+    let (l, d) = (lam.decorrelated_factor().to_owned(), lam.conditional_variances().to_vec());
+    let qs = Mat::from_fn(n, n, |i, j| 0.5 * (q[(i, j)] + q[(j, i)]));
+    let qz = z.transpose() * &qs * &z;
+    let dq = (0..n)
+        .map(|i| {
+            (0..n).map(|j| ((0..n).map(|k| l[(k, i)] * d[k] * l[(k, j)]).sum::<f64>() - qz[(i, j)]).abs()).sum::<f64>()
+        })
+        .fold(0.0, f64::max);
+    let tol: Vec<f64> = cands
+        .iter()
+        .map(|c| {
+            // x = (Lᵀ D L)⁻¹ e: Lᵀ u = e, v = D⁻¹ u, L x = v.
+            let e: Vec<f64> = (0..n).map(|j| (0..n).map(|i| z[(i, j)] * (a[i] - c[i])).sum()).collect();
+            let mut u = vec![0.0; n];
+            for i in (0..n).rev() {
+                u[i] = e[i] - ((i + 1)..n).map(|k| l[(k, i)] * u[k]).sum::<f64>();
+            }
+            let mut x = vec![0.0; n];
+            for i in 0..n {
+                x[i] = u[i] / d[i] - (0..i).map(|k| l[(i, k)] * x[k]).sum::<f64>();
+            }
+            2.0 * dq * x.iter().map(|v| v * v).sum::<f64>() + 1e-10 * (1.0 + direct[1])
+        })
+        .collect();
+    let err = |s: &IlsSummary| [(s.squared_norms[0] - direct[0]).abs(), (s.squared_norms[1] - direct[1]).abs()];
+    let (en, eo) = (err(sn), err(so));
+    for k in 0..2 {
+        prop_assert!(
+            en[k] <= tol[k].max(eo[k] * (1.0 + 1e-6)),
+            "norm {k}: {:?} vs {:?}, reference {direct:?}, tolerance {tol:?}",
+            sn.squared_norms,
+            so.squared_norms
+        );
+    }
+    // ratio = q₂/q₁ (capped at RATIO_MAX): its relative error is at most that of q₁ plus that of q₂.
+    if direct[0] > 1e3 * tol[0] {
+        let r = (direct[1] / direct[0]).min(RATIO_MAX);
+        let bound = 2.0 * r * (tol[0].max(en[0]) / direct[0] + tol[1].max(en[1]) / direct[1]);
+        prop_assert!((sn.ratio - r).abs() <= bound, "ratio {} vs {} (reference {r})", sn.ratio, so.ratio);
+    }
+    Ok([tol[0].max(eo[0]), tol[1].max(eo[1])])
+}
+
+/// The same two candidates as the previous implementation, or one at least as good (reference norm not above
+/// the other's beyond the allowed error of [`norms_to_rounding`]): a tie to rounding, or a case where the
+/// previous implementation was wrong (on a few of the most ill-conditioned problems here, n ≥ 24 and
+/// σ ≥ 0.3 m, its candidate ǎ = Z⁻ᵀ ž from ẑ = Zᵀâ on the whole â is not an ILS minimiser at all: reference
+/// norms of 10⁹–10²¹ against 15–40; the search on the fractional parts finds the minimiser); then the norms
+/// and the ratio to rounding.
+fn same_candidates(
+    (sn, new): (&IlsSummary, &Lambda),
+    (so, old): (&IlsSummary, &LambdaV1),
+    (a, q): (&[f64], &Mat<f64>),
+) -> Result<(), TestCaseError> {
+    let allowed = norms_to_rounding(sn, so, (a, q), new)?;
+    let qi = inverse(q);
+    for (k, (cn, co)) in [(new.best(), old.best()), (new.second(), old.second())].into_iter().enumerate() {
+        if cn != co {
+            let (rn, ro) = (reference_norm(q, &qi, a, cn), reference_norm(q, &qi, a, co));
+            prop_assert!(rn <= ro + 2.0 * allowed[k], "candidate {k} differs: reference norms {rn} vs {ro}");
+        }
+    }
+    Ok(())
+}
+
+/// Pivoted (the default) against the previous implementation (no pivoting, `LambdaV1`) on one problem: the
+/// same two integer candidates, the squared norms and the ratio equal to rounding. The ILS answer does not
+/// depend on the basis the search runs in; the norms are evaluated in another one (another Z, so other
+/// roundings of ẑ = Zᵀâ and of Σ y²/d). Both are compared with the direct evaluation (â − ǎ)ᵀ Q⁻¹ (â − ǎ)
+/// (Gauss–Jordan inverse): the pivoted solver must be within 1e-9 (1 + q₂) of it or at least as close as the
+/// previous one (whose larger Z loses digits in ẑ = Zᵀâ on ill-conditioned problems: 1e-4 relative on
+/// some of these, where the pivoted one is within 1e-12).
+fn check_pivoted_against_v1(
+    new: &mut Lambda,
+    old: &mut LambdaV1,
+    a: &[f64],
+    q: &Mat<f64>,
+) -> Result<(), TestCaseError> {
+    let (sn, so) = (new.solve(a, q.as_ref()), old.solve(a, q.as_ref()));
+    prop_assert_eq!(sn.is_ok(), so.is_ok());
+    let (Ok(sn), Ok(so)) = (sn, so) else { return Ok(()) };
+    same_candidates((&sn, new), (&so, old), (a, q))?;
+    // The reduced basis differs: the decorrelated conditional variances are another set with the same
+    // product (det Q_â, Z unimodular).
+    let pn: f64 = new.conditional_variances().iter().map(|d| d.ln()).sum();
+    let po: f64 = old.conditional_variances().iter().map(|d| d.ln()).sum();
+    prop_assert!((pn - po).abs() < 1e-9 * (1.0 + po.abs()), "log det {pn} vs {po}");
+    for v in new.best().iter().chain(new.second()) {
+        prop_assert_eq!(*v, v.round());
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// The pivoted LᵀDL (default) gives the previous implementation's integer candidates and its norms to
+    /// rounding, on GNSS-like problems of up to 32 ambiguities (the regime of the engine: L1 and L2 of the
+    /// same satellites, strongly correlated).
+    #[test]
+    fn pivoted_same_candidates_as_the_previous_implementation(seed in any::<u64>(), n in 2usize..=32, sigma_cm in 1u32..40) {
+        let (a, q) = gnss_problem(n, seed, f64::from(sigma_cm) * 0.01);
+        let mut new = Lambda::with_capacity(32, 1_000_000);
+        let mut old = LambdaV1::with_capacity(32, 1_000_000);
+        check_pivoted_against_v1(&mut new, &mut old, &a, &q)?;
+    }
+
+    #[test]
+    fn pivoted_same_candidates_as_the_previous_implementation_small((a, q) in spd_strategy()) {
+        let mut new = Lambda::with_capacity(4, 1_000_000);
+        let mut old = LambdaV1::with_capacity(4, 1_000_000);
+        check_pivoted_against_v1(&mut new, &mut old, &a, &q)?;
+    }
+}
+
+/// The pivoted solver reused across sizes at the engine's capacity (stale permutation or padding must not
+/// leak into the next solve), against the previous implementation.
+#[test]
+fn pivoted_same_candidates_engine_capacity() {
+    let mut new = Lambda::with_capacity(96, 100_000);
+    let mut old = LambdaV1::with_capacity(96, 100_000);
+    for (t, n) in [12usize, 5, 14, 16, 9, 13, 3, 24, 12, 7, 36, 40, 12].into_iter().enumerate() {
+        let sigma_m = if n > 32 { 0.02 } else { 0.05 + 0.03 * t as f64 };
+        let (a, q) = gnss_problem(n, 0x5eed_0000 + t as u64, sigma_m);
+        check_pivoted_against_v1(&mut new, &mut old, &a, &q).unwrap_or_else(|e| panic!("n = {n}: {e}"));
+        // Z maps the float vector: ẑ = Zᵀ â, and Z⁻ᵀ the candidates back (Zᵀ Z⁻ᵀ = I exactly).
+        let (z, w) = (new.z_matrix().to_owned(), new.z_inverse_transpose().to_owned());
+        for i in 0..n {
+            let zh: f64 = (0..n).map(|k| z[(k, i)] * a[k]).sum();
+            assert!((zh - new.decorrelated_float()[i]).abs() < 1e-9 * (1.0 + zh.abs()), "n = {n}");
+            for j in 0..n {
                 let zw: f64 = (0..n).map(|k| z[(k, i)] * w[(k, j)]).sum();
                 assert_eq!(zw, if i == j { 1.0 } else { 0.0 }, "Zᵀ Z⁻ᵀ = I, n = {n}");
             }
