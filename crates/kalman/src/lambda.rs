@@ -43,6 +43,10 @@
 //! [`Lambda::with_pivoting`]`(false)` keeps the unpivoted order: then L, D and Z are bit for bit those of
 //! the previous implementation (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`).
 //!
+//! The search's descent S[k, ..=k] = S[k+1, ..=k] + dz L[k+1, ..=k] runs on whole 4-wide chunks (rows of
+//! stride pad4(n); the same elementwise arithmetic): 33 118 → 32 098 per recorded UPC solve, `lambda16`
+//! 79 183 → 74 871.
+//!
 //! Not kept: a wide-lane pre-transformation (N1 − N2 and N2 per satellite pair, composed into Z, then the
 //! pivoted LᵀDL): on the recorded problems where the L1/L2 pairing is visible (142 of 360 sampled) it cuts
 //! the permutations only from 74.6 to 66.5 per solve over pivoting alone, and needs the pairing, which the
@@ -131,7 +135,8 @@ pub struct Lambda {
     frac: Vec<f64>,
     /// ẑ = Zᵀ â, formed on request after a solve.
     zhat_out: OnceLock<Vec<f64>>,
-    /// Search: S row-major (row k holds the partial sums of level k), and L row-major (row k = L[k, ..k]).
+    /// Search: S row-major (row k holds the partial sums of level k), and L row-major (row k = L[k, ..k]),
+    /// both with row stride `ld` (capacity pad4(n_max)²).
     s: Vec<f64>,
     lrow: Vec<f64>,
     dist: Vec<f64>,
@@ -167,7 +172,7 @@ impl Lambda {
             frac: vec![0.0; n],
             zhat_out: OnceLock::new(),
             s: vec![0.0; np * np],
-            lrow: vec![0.0; n * n],
+            lrow: vec![0.0; np * np],
             dist: vec![0.0; n],
             zb: vec![0.0; n],
             zc: vec![0.0; n],
@@ -524,19 +529,22 @@ impl Lambda {
         let n = self.n;
         let sgn = |x: f64| if x <= 0.0 { -1.0 } else { 1.0 };
         let ldl = self.ld;
+        let ld = ldl;
+        assert!(self.lrow.len() >= n * ld && self.s.len() >= n * ld, "search: capacity");
         {
-            let (lr, l) = (&mut self.lrow[..n * n], &self.l[..]);
+            let (lr, l) = (&mut self.lrow[..n * ld], &self.l[..]);
             assert!(l.len() >= n * ldl, "search: capacity");
             for k in 0..n {
-                for (i, v) in lr[k * n..k * n + k].iter_mut().enumerate() {
+                for (i, v) in lr[k * ld..k * ld + k].iter_mut().enumerate() {
                     // SAFETY: k + i·ld < n·ld ≤ the length of L (asserted above).
                     *v = unsafe { *l.get_unchecked(k + i * ldl) };
                 }
             }
         }
-        let s = &mut self.s[..n * n];
-        s[(n - 1) * n..].fill(0.0);
-        let lrow = &self.lrow[..n * n];
+        let s = &mut self.s[..n * ld];
+        s[(n - 1) * ld..].fill(0.0);
+        let sp = s.as_mut_ptr();
+        let lp = self.lrow.as_ptr();
         let (d, dist, zb, zc, step, zhat) = (
             &self.d[..n],
             &mut self.dist[..n],
@@ -565,12 +573,24 @@ impl Lambda {
                     k -= 1;
                     dist[k] = newdist;
                     let dz = zc[k + 1] - zb[k + 1];
-                    let (sk, sk1) = s[k * n..(k + 2) * n].split_at_mut(n);
-                    let lk1 = &lrow[(k + 1) * n..(k + 1) * n + k + 1];
-                    for ((a, b), l) in sk[..=k].iter_mut().zip(&sk1[..=k]).zip(lk1) {
-                        *a = b + dz * l;
-                    }
-                    zb[k] = zhat[k] + sk[k];
+                    // S[k, ..=k] = S[k+1, ..=k] + dz L[k+1, ..=k] over whole 4-wide chunks (elementwise the same
+                    // b + dz·l; the entries past k of row k are never read, so the stale ones the last chunk
+                    // mixes in do not matter).
+                    // SAFETY: rows k, k+1 < n of stride ld in S and in lrow (n·ld values, asserted above);
+                    // the chunks end at pad4(k + 1) ≤ ld within each row; S and lrow are distinct buffers.
+                    let sk = unsafe {
+                        let (x, b, l) = (
+                            sp.add(k * ld).cast::<[f64; 4]>(),
+                            sp.add((k + 1) * ld).cast::<[f64; 4]>(),
+                            lp.add((k + 1) * ld).cast::<[f64; 4]>(),
+                        );
+                        for c in 0..(k + 4) / 4 {
+                            let (u, v) = (b.add(c).read(), l.add(c).read());
+                            x.add(c).write([u[0] + dz * v[0], u[1] + dz * v[1], u[2] + dz * v[2], u[3] + dz * v[3]]);
+                        }
+                        *sp.add(k * ld + k)
+                    };
+                    zb[k] = zhat[k] + sk;
                     zc[k] = (zb[k] + 0.5).floor();
                     y = zb[k] - zc[k];
                     step[k] = sgn(y);
