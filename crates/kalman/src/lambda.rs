@@ -36,10 +36,11 @@
 //! needs many permutations: on the UPC L1+L2 run (3 596 resolves, every epoch's last (â, Q_â) recorded,
 //! mean n = 12.6) 96 permutations and 106 non-zero Gauss steps per solve without pivoting, 43 and 87 with
 //! it. Instructions per solve on those recorded problems (`examples/profile dump_lambda{,_plain}`,
-//! callgrind): 40 806 (no pivoting, the previous solver) → 32 934. The reduced basis is another one (so
-//! are D and the bootstrapped success rate computed from it: on UPC every P_s is 1 to the last bit either
-//! way, and no 0.999 gate changes on the recorded problems); the candidates are the same on all 3 596
-//! (`dump_compare`), the norms to rounding; the four UPC `.pos` files are byte-identical.
+//! callgrind): 40 806 (no pivoting, the previous solver) → 32 934 (→ 33 118 with the search on the
+//! fractional parts, above). The reduced basis is another one (so are D and the bootstrapped success rate
+//! computed from it: on UPC every P_s is 1 to the last bit either way, and no 0.999 gate changes on the
+//! recorded problems); the candidates are the same on all 3 596 (`dump_compare`), the norms equal to 8e-12
+//! relative (2e-6 before the fractional shift); the four UPC `.pos` files are byte-identical.
 //! [`Lambda::with_pivoting`]`(false)` keeps the unpivoted order: then L, D and Z are bit for bit those of
 //! the previous implementation (`tests/lambda.rs`, against `tests/common/lambda_v1.rs`).
 //!
@@ -47,10 +48,17 @@
 //! stride pad4(n); the same elementwise arithmetic): 33 118 → 32 098 per recorded UPC solve, `lambda16`
 //! 79 183 → 74 871.
 //!
-//! Not kept: a wide-lane pre-transformation (N1 − N2 and N2 per satellite pair, composed into Z, then the
-//! pivoted LᵀDL): on the recorded problems where the L1/L2 pairing is visible (142 of 360 sampled) it cuts
-//! the permutations only from 74.6 to 66.5 per solve over pivoting alone, and needs the pairing, which the
-//! solver does not know (prototype, not implemented).
+//! Session 5 in all, instructions per solve (`examples/profile`, callgrind, 1000 iterations minus 0):
+//! `engine_lambda` 30 669 → 23 708, `engine_resolve` 44 991 → 38 030, `lambda8` 22 442 → 17 682,
+//! `lambda16` 90 856 → 74 871, `lambda24` 292 046 → 184 171; recorded UPC problems 40 806 → 32 098.
+//!
+//! Not kept (measured): carrying ẑ_f through the reduction (ẑ_j −= μ ẑ_i per Gauss step, swaps) instead of
+//! tracking Z, with Z formed on request by replaying a log of the steps: 32 098 → 32 330 per recorded UPC
+//! solve, `lambda16` 74 871 → 76 711 (the scalar update and the log cost more than Z's 4-wide column
+//! operation and the final ẑ = Zᵀ f). A wide-lane pre-transformation (N1 − N2 and N2 per satellite pair,
+//! composed into Z, then the pivoted LᵀDL): on the recorded problems where the L1/L2 pairing is visible
+//! (142 of 360 sampled) it cuts the permutations only from 74.6 to 66.5 per solve over pivoting alone, and
+//! needs the pairing, which the solver does not know (prototype, not implemented).
 //!
 //! Layout (performance): L, Z and Z⁻ᵀ live in compact column-major buffers whose stride is n rounded up to a
 //! multiple of 4 (not the capacity), rows n.. zero, so the Gauss column operations, the L column swap of a

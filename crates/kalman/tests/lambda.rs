@@ -314,7 +314,8 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
 
     /// Without the LᵀDL's pivoting, the rewritten solver reproduces the previous implementation bit for bit in
-    /// the reduction — same reduced factors and Z — and the same candidates; squared norms and ratio to rounding — and its bootstrapped success rate to 1e-13, on GNSS-like
+    /// the reduction (same reduced factors and Z) and gives its candidates (or better ones where it was
+    /// wrong), squared norms and ratio to rounding, and its bootstrapped success rate to 1e-13, on GNSS-like
     /// problems of up to 32 ambiguities (beyond brute force) and on the generic small ones.
     #[test]
     fn identical_to_the_previous_implementation(seed in any::<u64>(), n in 2usize..=32, sigma_cm in 1u32..40) {
