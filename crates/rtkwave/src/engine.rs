@@ -539,7 +539,8 @@ impl Engine {
                     }
                     let v = fixed_residual(innovation[row] + self.corrections_m[i], h_row, x_pred, x_fix);
                     let key = SeriesKey { sat: o.pair.sat, freq: o.pair.freq, kind: o.kind };
-                    mp.push(key, o.pair.reference, v, o.slip);
+                    // estimated with the other series at `end_epoch` (one `SeriesBank` flush)
+                    mp.push_deferred(key, o.pair.reference, v, o.slip);
                 }
             }
         }

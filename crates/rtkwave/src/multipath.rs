@@ -7,6 +7,12 @@
 //! its estimator is refilled from the re-expressed history, so the wavelet window does not restart (RTKLIB-style
 //! engines lose every series at a reference change). A series restarts after a cycle slip on its satellite
 //! (phase only) or a gap of one epoch or more.
+//!
+//! Batched series: a corrector fed through [`MultipathCorrector::push_deferred`] from its first push on (the
+//! engine's `residuals = "fixed"` feed) keeps its estimators in a [`SeriesBank`] when the configuration has the
+//! default shape: the residuals of an epoch are staged and pushed together at [`MultipathCorrector::end_epoch`]
+//! (or [`MultipathCorrector::flush`]), eight series per vector operation, with the estimates of one
+//! [`SlidingEstimator`] per series bit for bit. Other correctors keep one [`SlidingEstimator`] per series.
 
 use std::cell::Cell;
 use std::collections::VecDeque;
@@ -15,8 +21,8 @@ use crate::config::MultipathConfig;
 use rtkwave_core::SatId;
 use rtkwave_differencing::{DdEpoch, DdKind, FreqId};
 use rtkwave_wavelet::{
-    EstimatorConfig, EstimatorMode, Extrapolation, Mode, NoiseSigma, SlidingEstimator, ThresholdKind, ThresholdRule,
-    ThresholdScope, Wavelet, WaveletError,
+    EstimatorConfig, EstimatorMode, Extrapolation, Mode, NoiseSigma, SeriesBank, SlidingEstimator, ThresholdKind,
+    ThresholdRule, ThresholdScope, Wavelet, WaveletError,
 };
 
 /// Series preallocated by [`MultipathCorrector::new`] (code and phase on two frequencies for 16 satellites),
@@ -34,11 +40,36 @@ pub struct SeriesKey {
     pub kind: DdKind,
 }
 
+/// A series' estimator: its own, or a lane of the corrector's [`SeriesBank`].
+#[derive(Debug, Clone)]
+enum Estimator {
+    /// Boxed: the series are searched by key every push, so the list stays a few cache lines long.
+    Own(Box<SlidingEstimator>),
+    Lane(usize),
+}
+
+impl Estimator {
+    fn reset(&mut self, bank: &mut Option<SeriesBank>) {
+        match (self, bank) {
+            (Estimator::Own(e), _) => e.reset(),
+            (Estimator::Lane(l), Some(b)) => b.reset(*l),
+            (Estimator::Lane(_), None) => {}
+        }
+    }
+
+    fn push(&mut self, bank: &mut Option<SeriesBank>, sample: f64) -> Option<f64> {
+        match (self, bank) {
+            (Estimator::Own(e), _) => e.push(sample),
+            (Estimator::Lane(l), Some(b)) => b.push(*l, sample),
+            (Estimator::Lane(_), None) => None,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Series {
     key: SeriesKey,
-    /// Boxed: the series are searched by key every push, so the list stays a few cache lines long.
-    estimator: Box<SlidingEstimator>,
+    estimator: Estimator,
     /// Recent residuals against the current reference, oldest first: (epoch counter, m); at most 2τ (a ring:
     /// dropping the oldest is O(1), not a 2τ-entry shift).
     history: VecDeque<(u64, f64)>,
@@ -62,6 +93,14 @@ pub struct MultipathCorrector {
     /// the same order at every epoch, and the series are in the order they were first pushed, so the lookup is
     /// one key comparison instead of a scan in steady state.
     lookup_hint: Cell<usize>,
+    /// The estimators as lanes of a bank (configurations of the default shape; used once `batched`).
+    bank: Option<SeriesBank>,
+    /// Whether the series' estimators are lanes of `bank` (chosen at the first push: `push_deferred`).
+    batched: bool,
+    /// Whether anything was pushed yet.
+    used: bool,
+    /// Series whose sample is staged in `bank` (their estimate is read at the next flush).
+    staged: Vec<usize>,
 }
 
 /// Parses the configured threshold rule name.
@@ -106,13 +145,18 @@ impl MultipathCorrector {
         let spare = (0..PREALLOCATED_SERIES)
             .map(|_| Series {
                 key: SeriesKey { sat: SatId::gps(0), freq: FreqId::GPS_L1, kind: DdKind::Phase },
-                estimator: Box::new(estimator.clone()),
+                estimator: Estimator::Own(Box::new(estimator.clone())),
                 history: VecDeque::with_capacity(2 * config.window + 1),
                 last_epoch: 0,
                 last_estimate_m: 0.0,
             })
             .collect();
+        let bank = SeriesBank::new(config.clone(), PREALLOCATED_SERIES)?;
         Ok(MultipathCorrector {
+            bank,
+            batched: false,
+            used: false,
+            staged: Vec::with_capacity(PREALLOCATED_SERIES),
             window: config.window,
             config,
             series: Vec::with_capacity(PREALLOCATED_SERIES),
@@ -125,6 +169,7 @@ impl MultipathCorrector {
 
     /// Starts an epoch: re-expresses the series of every frequency whose reference changed.
     pub fn begin_epoch(&mut self, dd: &DdEpoch) {
+        self.flush();
         self.epoch += 1;
         for change in &dd.reference_changes {
             let Some(old) = change.old else { continue };
@@ -161,12 +206,12 @@ impl MultipathCorrector {
                     }
                 }
             }
-            s.estimator.reset();
+            s.estimator.reset(&mut self.bank);
             // Refill the window from the history (the estimates of past epochs are not needed).
             let start = s.history.len().saturating_sub(self.window);
             s.last_estimate_m = 0.0;
             for &(_, v) in s.history.range(start..) {
-                s.last_estimate_m = s.estimator.push(v).unwrap_or(0.0);
+                s.last_estimate_m = s.estimator.push(&mut self.bank, v).unwrap_or(0.0);
             }
         }
         self.scratch = pivot_hist;
@@ -176,23 +221,80 @@ impl MultipathCorrector {
     /// epoch, m (0 until the window is full). `slip`: the pair's ambiguity restarted at this epoch.
     pub fn push(&mut self, key: SeriesKey, reference: SatId, residual_m: f64, slip: bool) -> f64 {
         let _ = reference;
+        self.flush();
+        self.used = true;
+        let Some(idx) = self.prepare(key, residual_m, slip) else { return 0.0 };
+        let s = &mut self.series[idx];
+        s.last_estimate_m = s.estimator.push(&mut self.bank, residual_m).unwrap_or(0.0);
+        s.last_estimate_m
+    }
+
+    /// [`MultipathCorrector::push`] whose estimate is computed later, with those of the other series pushed so at
+    /// this epoch: at [`MultipathCorrector::end_epoch`], [`MultipathCorrector::flush`] or any other `&mut`
+    /// call ([`MultipathCorrector::held_correction`] before that still gives the previous estimate). The same
+    /// estimates as [`MultipathCorrector::push`]; a corrector whose first push is this one keeps its series in a
+    /// [`SeriesBank`] when the configuration has the default shape (see the module documentation).
+    pub fn push_deferred(&mut self, key: SeriesKey, reference: SatId, residual_m: f64, slip: bool) {
+        if !self.used && self.bank.is_some() {
+            // every estimator is still new: the bank's new lanes replace them
+            for (lane, s) in self.spare.iter_mut().enumerate() {
+                s.estimator = Estimator::Lane(lane);
+            }
+            self.batched = true;
+        }
+        self.used = true;
+        if !self.batched {
+            self.push(key, reference, residual_m, slip);
+            return;
+        }
+        let Some(idx) = self.prepare(key, residual_m, slip) else { return };
+        if let (Estimator::Lane(lane), Some(bank)) = (&self.series[idx].estimator, self.bank.as_mut()) {
+            bank.stage(*lane, residual_m);
+            self.staged.push(idx);
+        }
+    }
+
+    /// Computes the estimates of the samples [`MultipathCorrector::push_deferred`] staged.
+    pub fn flush(&mut self) {
+        if self.staged.is_empty() {
+            return;
+        }
+        let Some(bank) = self.bank.as_mut() else { return };
+        bank.flush();
+        for &i in &self.staged {
+            if let Some(s) = self.series.get_mut(i) {
+                if let Estimator::Lane(lane) = s.estimator {
+                    s.last_estimate_m = bank.last_estimate(lane).unwrap_or(0.0);
+                }
+            }
+        }
+        self.staged.clear();
+    }
+
+    /// The series of `key` (created if new), restarted on a slip or gap, with the residual appended to its
+    /// history; `None` if no estimator could be made.
+    fn prepare(&mut self, key: SeriesKey, residual_m: f64, slip: bool) -> Option<usize> {
         let epoch = self.epoch;
         let idx = match self.find(key) {
             Some(i) => i,
             None => {
+                self.pack_spare();
                 if let Some(mut s) = self.spare.pop() {
                     // A reset estimator is a new one (`SlidingEstimator::reset`); the buffers are reused.
                     s.key = key;
-                    s.estimator.reset();
+                    s.estimator.reset(&mut self.bank);
                     s.history.clear();
                     s.last_epoch = epoch;
                     s.last_estimate_m = 0.0;
                     self.series.push(s);
                 } else {
-                    let Ok(estimator) = SlidingEstimator::new(self.config.clone()) else { return 0.0 };
+                    let estimator = match self.bank.as_mut() {
+                        Some(bank) if self.batched => Estimator::Lane(bank.add_lane()),
+                        _ => Estimator::Own(Box::new(SlidingEstimator::new(self.config.clone()).ok()?)),
+                    };
                     self.series.push(Series {
                         key,
-                        estimator: Box::new(estimator),
+                        estimator,
                         history: VecDeque::with_capacity(2 * self.window + 1),
                         last_epoch: epoch,
                         last_estimate_m: 0.0,
@@ -204,7 +306,7 @@ impl MultipathCorrector {
         let s = &mut self.series[idx];
         let gap = s.last_epoch + 1 < epoch;
         if (slip && key.kind == DdKind::Phase) || gap {
-            s.estimator.reset();
+            s.estimator.reset(&mut self.bank);
             s.history.clear();
         }
         s.last_epoch = epoch;
@@ -212,8 +314,7 @@ impl MultipathCorrector {
             s.history.pop_front();
         }
         s.history.push_back((epoch, residual_m));
-        s.last_estimate_m = s.estimator.push(residual_m).unwrap_or(0.0);
-        s.last_estimate_m
+        Some(idx)
     }
 
     /// Code multipath from the DD code-minus-carrier `cmc_m = DD(P) − λ·DD(Φ) = MP_P − λN + …` of this epoch
@@ -221,10 +322,11 @@ impl MultipathCorrector {
     /// epoch minus the mean of the series' history (the constant −λN and the slowest part of the multipath) is
     /// returned, m; 0 until the window is full. A phase slip (`slip`) changes N: the series restarts.
     pub fn push_cmc(&mut self, key: SeriesKey, reference: SatId, cmc_m: f64, slip: bool) -> f64 {
+        self.flush();
         if slip {
             // `push` restarts phase series on a slip; a CMC series (keyed as code) carries the phase too.
             if let Some(s) = self.series.iter_mut().find(|s| s.key == key) {
-                s.estimator.reset();
+                s.estimator.reset(&mut self.bank);
                 s.history.clear();
             }
         }
@@ -239,6 +341,7 @@ impl MultipathCorrector {
 
     /// The correction for this epoch from the estimate made at the previous one (zero-order hold), m: 0 when the
     /// series was not fed at the previous epoch (float epoch, gap, new pair) or its window is not full yet.
+    /// Samples staged by [`MultipathCorrector::push_deferred`] count once flushed.
     pub fn held_correction(&self, key: SeriesKey) -> f64 {
         self.find(key)
             .map(|i| &self.series[i])
@@ -259,8 +362,28 @@ impl MultipathCorrector {
         found
     }
 
+    /// Bank: lets the spare series taken next own the lowest free lane (exchanging the states of two spare
+    /// lanes, which are reset: the same estimator moves), so that the series in use stay in few chunks.
+    fn pack_spare(&mut self) {
+        let (Some(bank), true, Some(top)) = (self.bank.as_mut(), self.batched, self.spare.len().checked_sub(1)) else {
+            return;
+        };
+        let lane = |s: &Series| match s.estimator {
+            Estimator::Lane(l) => Some(l),
+            Estimator::Own(_) => None,
+        };
+        let Some(next) = lane(&self.spare[top]) else { return };
+        let lowest = self.spare.iter().enumerate().filter_map(|(j, s)| lane(s).map(|l| (l, j))).min();
+        if let Some((l, j)) = lowest.filter(|&(l, _)| l < next) {
+            bank.swap_lanes(next, l);
+            self.spare[j].estimator = Estimator::Lane(next);
+            self.spare[top].estimator = Estimator::Lane(l);
+        }
+    }
+
     /// Ends the epoch: series not seen for longer than a window are dropped.
     pub fn end_epoch(&mut self) {
+        self.flush();
         let epoch = self.epoch;
         let keep = self.window as u64;
         self.recycle(|s| s.last_epoch + keep >= epoch);
@@ -273,7 +396,11 @@ impl MultipathCorrector {
             if keep(&self.series[i]) {
                 i += 1;
             } else {
-                self.spare.push(self.series.remove(i));
+                // reset now rather than at reuse (the same state then): a bank's reset lanes need no
+                // protection from the updates of the others
+                let mut s = self.series.remove(i);
+                s.estimator.reset(&mut self.bank);
+                self.spare.push(s);
             }
         }
     }

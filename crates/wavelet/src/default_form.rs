@@ -83,7 +83,7 @@ impl<const K: usize> Read<K> {
 
 /// The start of `Iterator::sum` for f64 (−0.0 or +0.0 depending on the standard library; a constant).
 #[inline(always)]
-fn empty_sum() -> f64 {
+pub(crate) fn empty_sum() -> f64 {
     std::iter::empty::<f64>().sum()
 }
 
@@ -129,6 +129,19 @@ impl DefaultForm {
             d3: Read::new(point.detail_terms(3), 8)?,
             d4: Read::new(point.detail_terms(4), 4)?,
         })
+    }
+
+    /// The form's terms (window-order indices and weights) on band `b`: 0–3 the detail levels 1–4, 4 the
+    /// approximation (empty beyond).
+    pub(crate) fn terms(&self, b: usize) -> (&[usize], &[f64]) {
+        match b {
+            0 => (&self.d1.idx, &self.d1.w),
+            1 => (&self.d2.idx, &self.d2.w),
+            2 => (&self.d3.idx, &self.d3.w),
+            3 => (&self.d4.idx, &self.d4.w),
+            4 => (&self.approx.idx, &self.approx.w),
+            _ => (&[], &[]),
+        }
     }
 
     /// The thresholds (into `lambdas`, 4 entries) and the estimate of the window [`Rank1Dwt::forward_fixed`]

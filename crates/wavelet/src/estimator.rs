@@ -348,6 +348,17 @@ impl SlidingEstimator {
         self.specialised
     }
 
+    /// The parts of the specialised path (`None` unless [`SlidingEstimator::is_specialised`]), for
+    /// [`crate::SeriesBank`]: the rank-1 transform, the form, the window mode, the threshold kind and `√(2 ln τ)`.
+    pub(crate) fn specialised_parts(&self) -> Option<(&Rank1Dwt, &DefaultForm, EstimatorMode, ThresholdKind, f64)> {
+        match &self.fast {
+            Fast::Rank1 { r1, form: Some(form), .. } if self.specialised => {
+                Some((r1, form, self.estimator_mode, self.rule.kind, self.factor))
+            }
+            _ => None,
+        }
+    }
+
     /// The fast path [`SlidingEstimator::push`] uses.
     pub fn fast_path(&self) -> FastPath {
         match self.fast {

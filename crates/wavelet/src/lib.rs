@@ -18,6 +18,10 @@
 //! * `pivot_median` (private): `median(|d|)` by counting around the previous median, then a short scan.
 //! * `lambda_bound` (private): when a threshold zeroes every coefficient the estimate reads whatever its exact
 //!   value — a lower bound on λ from one counting pass instead of the median.
+//! * [`series_bank`]: [`SeriesBank`], the estimators of many series of the default configuration as a
+//!   structure of arrays, eight series per vector operation (the same estimates bit for bit); `lanes`
+//!   (private): the eight-lane values and operations it runs on; `median_network` (private): the medians of
+//!   its bands by comparator networks.
 //! * [`point_synthesis`]: one output sample of the inverse as a sparse linear form of the coefficients.
 //! * `running_mad` (private): the MAD medians of a sliding window's detail bands, kept incrementally.
 //! * [`sliding_dwt`]: the multi-level DWT of a sliding window, reading the edge-independent coefficients
@@ -48,12 +52,15 @@ pub mod dwt;
 pub mod error;
 pub mod estimator;
 mod lambda_bound;
+mod lanes;
+mod median_network;
 pub mod mode;
 pub mod multilevel;
 mod pivot_median;
 pub mod point_synthesis;
 mod rank1_dwt;
 mod running_mad;
+pub mod series_bank;
 pub mod sliding_dwt;
 pub mod swt;
 pub mod tables;
@@ -67,6 +74,7 @@ pub use estimator::{EstimatorConfig, EstimatorMode, Extrapolation, FastPath, Sli
 pub use mode::Mode;
 pub use multilevel::{wavedec, waverec, Dwt};
 pub use point_synthesis::PointSynthesis;
+pub use series_bank::SeriesBank;
 pub use sliding_dwt::SlidingDwt;
 pub use swt::{iswt, swt, swt_max_level, SwtLevel};
 pub use threshold::{

@@ -431,6 +431,28 @@ impl Rank1Dwt {
         Some((<&[f64; M]>::try_from(&band.coeffs[..]).ok()?, band.rot))
     }
 
+    /// Band `b` (0 … L − 1: detail levels 1 … L, L: the approximation) as [`crate::SeriesBank`] keeps it: the
+    /// start `lo` of its equivalent filter's support, the filter from there (`G[(lo + i) mod N]`, padded with
+    /// zeros to the update length), the offset and stride of the window's coefficients and their count.
+    pub(crate) fn band_shape(&self, b: usize) -> Option<(usize, &[f64], usize, usize, usize)> {
+        let band = self.bands.get(b)?;
+        Some((band.lo, &band.g, band.offset, band.stride, band.coeffs.len()))
+    }
+
+    /// Recompute the bands from the ring `x` (N samples, slot u at `x[u]`; as [`Rank1Dwt::forward`] does after a
+    /// reset): then [`Rank1Dwt::band_values`] holds the exact transform.
+    pub(crate) fn recompute_from(&mut self, x: &[f64]) {
+        if x.len() == self.n {
+            self.x.copy_from_slice(x);
+            self.recompute();
+        }
+    }
+
+    /// The N values of band `b` right after [`Rank1Dwt::recompute_from`] (whose second halves are then zero).
+    pub(crate) fn band_values(&self, b: usize) -> &[f64] {
+        self.bands.get(b).and_then(|band| band.buf.get(..self.n)).unwrap_or(&[])
+    }
+
     /// Forget the bands (the samples are overwritten before the next full window).
     pub(crate) fn reset(&mut self) {
         self.valid = false;

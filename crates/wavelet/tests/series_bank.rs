@@ -1,0 +1,178 @@
+//! `SeriesBank` against one `SlidingEstimator` per series: every estimate bit for bit, over long random and
+//! pseudorange-like series with gaps (non-finite samples), resets (cycle slips), outliers, repeated values
+//! (δ = 0), series that skip samples (their ring slots drift apart from the others': separate update passes),
+//! refills (a reset and a run of single pushes, as the multipath corrector's re-referencing does), lanes
+//! joining mid-run and lanes left idle, for both threshold kinds, both window modes and both the detected and
+//! the baseline build. No tolerance: the bank performs the estimator's floating-point operations.
+
+use rtkwave_wavelet::{
+    EstimatorConfig, EstimatorMode, Extrapolation, Mode, NoiseSigma, SeriesBank, SlidingEstimator, ThresholdKind,
+    ThresholdRule, ThresholdScope, Wavelet,
+};
+
+fn config(kind: ThresholdKind, estimator_mode: EstimatorMode) -> EstimatorConfig {
+    EstimatorConfig {
+        window: 64,
+        wavelet: Wavelet::new("rbio3.5").unwrap(),
+        levels: 4,
+        mode: Mode::Periodization,
+        rule: ThresholdRule { kind, sigma: NoiseSigma::Mad, scope: ThresholdScope::LevelDependent },
+        estimator_mode,
+        extrapolation: Extrapolation::Hold,
+    }
+}
+
+/// xorshift64* in [0, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// One series: a pseudorange-like or a noise-like signal.
+struct Source {
+    pseudorange: bool,
+    t: f64,
+    last: f64,
+}
+
+impl Source {
+    fn sample(&mut self, r: &mut Rng) -> f64 {
+        self.t += 1.0;
+        let u = r.next();
+        let v = match u {
+            _ if u < 0.003 => f64::NAN,
+            _ if u < 0.004 => f64::INFINITY,
+            _ if u < 0.02 => self.last,
+            _ if u < 0.035 => 40.0 * (r.next() - 0.5),
+            _ if self.pseudorange => 1234.5 + 0.3 * (self.t * 1e-3).sin() + 1e-3 * (r.next() - 0.5),
+            _ => 0.02 * (self.t * 0.05).sin() + 0.01 * (2.0 * r.next() - 1.0),
+        };
+        if v.is_finite() {
+            self.last = v;
+        }
+        v
+    }
+}
+
+/// Runs `steps` epochs over lanes paired with estimators; returns the estimates compared.
+fn run(kind: ThresholdKind, mode: EstimatorMode, baseline: bool, seed: u64, steps: usize) -> usize {
+    let cfg = config(kind, mode);
+    let mut bank = if baseline { SeriesBank::new_baseline(cfg.clone(), 13) } else { SeriesBank::new(cfg.clone(), 13) }
+        .unwrap()
+        .expect("the default configuration's shape");
+    let mut ests: Vec<SlidingEstimator> = (0..13).map(|_| SlidingEstimator::new(cfg.clone()).unwrap()).collect();
+    let mut r = Rng(seed | 1);
+    let mut sources: Vec<Source> =
+        (0..13).map(|i| Source { pseudorange: i % 3 != 0, t: 100.0 * i as f64, last: 0.0 }).collect();
+    let mut compared = 0;
+    let mut staged = Vec::new();
+    for step in 0..steps {
+        // lanes join mid-run
+        if step % 700 == 350 && bank.lanes() < 29 {
+            assert_eq!(bank.add_lane(), ests.len());
+            ests.push(SlidingEstimator::new(cfg.clone()).unwrap());
+            sources.push(Source { pseudorange: r.next() < 0.5, t: 0.0, last: 0.0 });
+        }
+        staged.clear();
+        for lane in 0..bank.lanes() {
+            // lane 5 idles for long stretches; every lane skips an epoch now and then
+            if (lane == 5 && (step / 400) % 2 == 1) || r.next() < 0.004 {
+                continue;
+            }
+            let u = r.next();
+            if u < 0.002 {
+                bank.reset(lane);
+                ests[lane].reset();
+            } else if u < 0.003 {
+                // a refill: reset, then a run of single pushes (only the last estimate kept)
+                bank.reset(lane);
+                ests[lane].reset();
+                let k = 40 + (r.next() * 30.0) as usize;
+                for _ in 0..k {
+                    let v = sources[lane].sample(&mut r);
+                    let (a, b) = (bank.push(lane, v), ests[lane].push(v));
+                    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "refill lane {lane} step {step}");
+                }
+                continue;
+            }
+            let v = sources[lane].sample(&mut r);
+            bank.stage(lane, v);
+            staged.push((lane, ests[lane].push(v)));
+        }
+        bank.flush();
+        for &(lane, want) in &staged {
+            let got = bank.last_estimate(lane);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "lane {lane} step {step}: {got:?} vs {want:?}");
+            assert_eq!(bank.filled(lane), ests[lane].filled(), "lane {lane} step {step}");
+            compared += want.is_some() as usize;
+        }
+    }
+    compared
+}
+
+#[test]
+fn lanes_equal_estimators_bit_for_bit() {
+    for (i, kind) in [ThresholdKind::Soft, ThresholdKind::Hard].into_iter().enumerate() {
+        for (j, mode) in [EstimatorMode::Paper, EstimatorMode::Causal].into_iter().enumerate() {
+            for baseline in [false, true] {
+                let seed = 0x5eed_0000 + (4 * i + 2 * j + baseline as usize) as u64;
+                let n = run(kind, mode, baseline, seed, 3000);
+                // most epochs of most lanes estimate (windows of 64 between resets and gaps)
+                assert!(n > 15_000, "{kind:?} {mode:?} baseline={baseline}: only {n} estimates compared");
+            }
+        }
+    }
+}
+
+/// The same lane pushed twice before a flush, resets of staged lanes and pushes to lanes that do not exist.
+#[test]
+fn restaging_and_resetting_staged_lanes_keep_the_order_of_pushes() {
+    let cfg = config(ThresholdKind::Soft, EstimatorMode::Paper);
+    let mut bank = SeriesBank::new(cfg.clone(), 3).unwrap().unwrap();
+    let mut est = SlidingEstimator::new(cfg).unwrap();
+    let mut r = Rng(77);
+    for k in 0..400 {
+        let v = r.next();
+        bank.stage(1, v);
+        let want = est.push(v);
+        if k % 50 == 49 {
+            bank.reset(1);
+            est.reset();
+            assert_eq!(bank.last_estimate(1), None);
+            continue;
+        }
+        if k % 3 == 0 {
+            // restaging flushes the staged sample first
+            let w = r.next();
+            bank.stage(1, w);
+            let want2 = est.push(w);
+            bank.flush();
+            assert_eq!(bank.last_estimate(1).map(f64::to_bits), want2.map(f64::to_bits), "k={k}");
+            continue;
+        }
+        bank.flush();
+        assert_eq!(bank.last_estimate(1).map(f64::to_bits), want.map(f64::to_bits), "k={k}");
+    }
+    bank.stage(7, 1.0);
+    bank.flush();
+    assert_eq!(bank.last_estimate(7), None);
+    assert_eq!(bank.filled(7), 0);
+}
+
+#[test]
+fn other_configurations_are_refused() {
+    let mut cfg = config(ThresholdKind::Soft, EstimatorMode::Paper);
+    cfg.window = 32;
+    assert!(SeriesBank::new(cfg.clone(), 4).unwrap().is_none());
+    cfg.window = 3;
+    assert!(SeriesBank::new(cfg, 4).is_err());
+    let mut cfg = config(ThresholdKind::Soft, EstimatorMode::Paper);
+    cfg.rule.scope = ThresholdScope::Finest;
+    assert!(SeriesBank::new(cfg, 4).unwrap().is_none());
+}
