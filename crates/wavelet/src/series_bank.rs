@@ -38,6 +38,22 @@
 //! the same bits. `tests/series_bank.rs` compares lanes against estimators over long random and
 //! pseudorange-like series with gaps, resets, refills, outliers, non-finite values and lanes joining and
 //! leaving, in all builds.
+//!
+//! ## Cost
+//!
+//! Callgrind of the UPC L1+L2 WAV solve (3 600 epochs, ≈ 25 series per epoch in 4 chunks; valgrind has no
+//! AVX-512, so this is the AVX2 build): the engine's feed (`Engine::feed_fixed_residuals` inclusive)
+//! 43.4 k → 39.2 k instructions per epoch (commit b0723c3: 25 `SlidingEstimator::push` of ≈ 1.5 k), of which
+//! [`SeriesBank::flush`] ≈ 31.4 k: per chunk of 8 lanes the evaluation ≈ 2 340 (band reads, the four median
+//! networks with register spills — 64 live AVX2 registers for the 32-value band —, λ and the form), the rank-1
+//! updates ≈ 2 080 (208 positions × 2 registers, 10 instructions per position), the per-lane bookkeeping
+//! ≈ 700 per chunk, the exact recomputations ≈ 1 k per epoch in all. The AVX-512 build (the one the engine runs
+//! on this machine) needs half the vector instructions and no spills in the networks; it cannot be counted by
+//! callgrind. Measured and not kept: LLVM widens a loop over band positions whose body is lane-wise across the
+//! positions (strided gathers, 21 instructions per position instead of 10): an empty `asm!` statement in the loop
+//! body keeps the lanes together (`lanes::keep_lanes_together`); `if a < b { a } else { b }` on 8 lanes compiled
+//! to compare + blend instead of `vminpd` inside the networks (1 280 instead of 640 instructions per chunk),
+//! hence the explicit `vminpd`/`vmaxpd` of `Lanes::min_in`/`max_in` in the AVX builds.
 
 use crate::default_form::empty_sum;
 use crate::error::WaveletError;
