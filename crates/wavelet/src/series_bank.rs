@@ -43,10 +43,10 @@
 //!
 //! Callgrind of the UPC L1+L2 WAV solve (3 600 epochs, ≈ 25 series per epoch in 4 chunks; valgrind has no
 //! AVX-512, so this is the AVX2 build): the engine's feed (`Engine::feed_fixed_residuals` inclusive)
-//! 43.4 k → 39.2 k instructions per epoch (commit b0723c3: 25 `SlidingEstimator::push` of ≈ 1.5 k), of which
-//! [`SeriesBank::flush`] ≈ 31.4 k: per chunk of 8 lanes the evaluation ≈ 2 340 (band reads, the four median
+//! 43.4 k → 37.4 k instructions per epoch (commit b0723c3: 25 `SlidingEstimator::push` of ≈ 1.5 k), of which
+//! [`SeriesBank::flush`] ≈ 29.6 k: per chunk of 8 lanes the evaluation ≈ 2 340 (band reads, the four median
 //! networks with register spills — 64 live AVX2 registers for the 32-value band —, λ and the form), the rank-1
-//! updates ≈ 2 080 (208 positions × 2 registers, 10 instructions per position), the per-lane bookkeeping
+//! updates ≈ 1 620 (208 positions × 2 registers, ≈ 8 instructions per position, 4 positions per loop step), the per-lane bookkeeping
 //! ≈ 700 per chunk, the exact recomputations ≈ 1 k per epoch in all. The AVX-512 build (the one the engine runs
 //! on this machine) needs half the vector instructions and no spills in the networks; it cannot be counted by
 //! callgrind. Measured and not kept: LLVM widens a loop over band positions whose body is lane-wise across the
@@ -603,10 +603,13 @@ fn add_band<const L: usize, const MASKED: bool>(band: &mut [Lanes], s: &BandShap
     }
     let (Some(v), Some(g)) = (band.get_mut(u0..u0 + L), s.g.get(..L)) else { return };
     let (Ok(v), Ok(g)) = (<&mut [Lanes; L]>::try_from(v), <&[f64; L]>::try_from(g)) else { return };
-    for i in 0..L {
+    // four positions per barrier (every update length is a multiple of 4)
+    for (v, g) in v.chunks_exact_mut(4).zip(g.chunks_exact(4)) {
         keep_lanes_together();
-        let n = v[i].add(delta.mul(Lanes::splat(g[i])));
-        v[i] = if MASKED { n.select(m, v[i]) } else { n };
+        for (v, &g) in v.iter_mut().zip(g) {
+            let n = v.add(delta.mul(Lanes::splat(g)));
+            *v = if MASKED { n.select(m, *v) } else { n };
+        }
     }
 }
 
