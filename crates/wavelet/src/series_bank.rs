@@ -46,8 +46,8 @@
 //! 43.4 k → 37.4 k instructions per epoch (commit b0723c3: 25 `SlidingEstimator::push` of ≈ 1.5 k), of which
 //! [`SeriesBank::flush`] ≈ 29.6 k: per chunk of 8 lanes the evaluation ≈ 2 340 (band reads, the four median
 //! networks with register spills — 64 live AVX2 registers for the 32-value band —, λ and the form), the rank-1
-//! updates ≈ 1 620 (208 positions × 2 registers, ≈ 8 instructions per position, 4 positions per loop step), the per-lane bookkeeping
-//! ≈ 700 per chunk, the exact recomputations ≈ 1 k per epoch in all. The AVX-512 build (the one the engine runs
+//! updates ≈ 1 620 (208 positions × 2 registers, ≈ 8 instructions per position, 4 positions per loop step),
+//! the per-lane bookkeeping ≈ 700 per chunk, the exact recomputations ≈ 1 k per epoch in all. The AVX-512 build (the one the engine runs
 //! on this machine) needs half the vector instructions and no spills in the networks; it cannot be counted by
 //! callgrind. Measured and not kept: LLVM widens a loop over band positions whose body is lane-wise across the
 //! positions (strided gathers, 21 instructions per position instead of 10): an empty `asm!` statement in the loop
