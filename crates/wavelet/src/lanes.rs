@@ -54,6 +54,7 @@ impl Mask {
     }
 }
 
+#[allow(clippy::needless_range_loop)] // indexed by lane on purpose: one operation per lane
 impl Lanes {
     /// Every lane `v`.
     #[inline(always)]
