@@ -34,7 +34,8 @@
 //! * the form: the approximation's terms, then each level's thresholded terms, each a left fold from the
 //!   empty sum in the estimator's order.
 //!
-//! The three builds (AVX-512, AVX2, baseline; chosen at run time) are the same lane-wise IEEE operations, so
+//! The three builds (AVX2 where the CPU has it, else baseline; AVX-512 on request, [`SeriesBank::new_avx512`]:
+//! slower in the engine where measured) are the same lane-wise IEEE operations, so
 //! the same bits. `tests/series_bank.rs` compares lanes against estimators over long random and
 //! pseudorange-like series with gaps, resets, refills, outliers, non-finite values and lanes joining and
 //! leaving, in all builds.
@@ -47,8 +48,8 @@
 //! [`SeriesBank::flush`] ≈ 29.6 k: per chunk of 8 lanes the evaluation ≈ 2 340 (band reads, the four median
 //! networks with register spills — 64 live AVX2 registers for the 32-value band —, λ and the form), the rank-1
 //! updates ≈ 1 620 (208 positions × 2 registers, ≈ 8 instructions per position, 4 positions per loop step),
-//! the per-lane bookkeeping ≈ 700 per chunk, the exact recomputations ≈ 1 k per epoch in all. The AVX-512 build (the one the engine runs
-//! on this machine) needs half the vector instructions and no spills in the networks; it cannot be counted by
+//! the per-lane bookkeeping ≈ 700 per chunk, the exact recomputations ≈ 1 k per epoch in all. The AVX-512 build
+//! (not the default: natively slower in the engine, see `SeriesBank::new`) needs half the vector instructions and no spills in the networks; it cannot be counted by
 //! callgrind. Measured and not kept: LLVM widens a loop over band positions whose body is lane-wise across the
 //! positions (strided gathers, 21 instructions per position instead of 10): an empty `asm!` statement in the loop
 //! body keeps the lanes together (`lanes::keep_lanes_together`); `if a < b { a } else { b }` on 8 lanes compiled
@@ -180,14 +181,12 @@ impl SeriesBank {
             shapes.push(s);
         }
         let Ok(shapes) = <[BandShape; BANDS]>::try_from(shapes) else { return Ok(None) };
+        // AVX2 where the CPU has it, not AVX-512: in the engine on this project's 2-core Xeon (AVX-512 F/VL/DQ/BW
+        // present) the AVX-512 build made the whole WAV epoch slower, median 22.5 µs against 21.6–21.9 µs with
+        // AVX2 (UPC L1+L2, `benches/epoch.rs` of rtkwave, two alternating runs of the same binary; Standard
+        // 17.1–17.4 µs either way). [`SeriesBank::new_avx512`] selects it.
         #[cfg(target_arch = "x86_64")]
-        let isa = if ["avx512f", "avx512vl", "avx512dq", "avx512bw"].iter().all(|f| avx512_detected(f)) {
-            Isa::Avx512
-        } else if std::arch::is_x86_feature_detected!("avx2") {
-            Isa::Avx2
-        } else {
-            Isa::Baseline
-        };
+        let isa = if std::arch::is_x86_feature_detected!("avx2") { Isa::Avx2 } else { Isa::Baseline };
         #[cfg(not(target_arch = "x86_64"))]
         let isa = Isa::Baseline;
         let mut bank = SeriesBank {
@@ -207,6 +206,19 @@ impl SeriesBank {
             bank.add_lane();
         }
         Ok(Some(bank))
+    }
+
+    /// As [`SeriesBank::new`], but [`SeriesBank::flush`] runs the AVX-512 build when the CPU has AVX-512 F, VL,
+    /// DQ and BW (the builds give the same bits; slower in the engine than AVX2 where measured, see `new`).
+    pub fn new_avx512(config: EstimatorConfig, lanes: usize) -> Result<Option<Self>, WaveletError> {
+        #[cfg(target_arch = "x86_64")]
+        if ["avx512f", "avx512vl", "avx512dq", "avx512bw"].iter().all(|f| avx512_detected(f)) {
+            return Ok(Self::new(config, lanes)?.map(|mut b| {
+                b.isa = Isa::Avx512;
+                b
+            }));
+        }
+        Self::new(config, lanes)
     }
 
     /// As [`SeriesBank::new`], but [`SeriesBank::flush`] runs the baseline build whatever the CPU (the builds

@@ -61,11 +61,16 @@ impl Source {
 }
 
 /// Runs `steps` epochs over lanes paired with estimators; returns the estimates compared.
-fn run(kind: ThresholdKind, mode: EstimatorMode, baseline: bool, seed: u64, steps: usize) -> usize {
+/// The build a bank runs: 0 the detected default (AVX2), 1 the baseline, 2 AVX-512 (where the CPU has it).
+fn run(kind: ThresholdKind, mode: EstimatorMode, build: usize, seed: u64, steps: usize) -> usize {
     let cfg = config(kind, mode);
-    let mut bank = if baseline { SeriesBank::new_baseline(cfg.clone(), 13) } else { SeriesBank::new(cfg.clone(), 13) }
-        .unwrap()
-        .expect("the default configuration's shape");
+    let mut bank = match build {
+        1 => SeriesBank::new_baseline(cfg.clone(), 13),
+        2 => SeriesBank::new_avx512(cfg.clone(), 13),
+        _ => SeriesBank::new(cfg.clone(), 13),
+    }
+    .unwrap()
+    .expect("the default configuration's shape");
     let mut ests: Vec<SlidingEstimator> = (0..13).map(|_| SlidingEstimator::new(cfg.clone()).unwrap()).collect();
     let mut r = Rng(seed | 1);
     let mut sources: Vec<Source> =
@@ -120,11 +125,11 @@ fn run(kind: ThresholdKind, mode: EstimatorMode, baseline: bool, seed: u64, step
 fn lanes_equal_estimators_bit_for_bit() {
     for (i, kind) in [ThresholdKind::Soft, ThresholdKind::Hard].into_iter().enumerate() {
         for (j, mode) in [EstimatorMode::Paper, EstimatorMode::Causal].into_iter().enumerate() {
-            for baseline in [false, true] {
-                let seed = 0x5eed_0000 + (4 * i + 2 * j + baseline as usize) as u64;
-                let n = run(kind, mode, baseline, seed, 3000);
+            for build in 0..3 {
+                let seed = 0x5eed_0000 + (6 * i + 3 * j + build) as u64;
+                let n = run(kind, mode, build, seed, 3000);
                 // most epochs of most lanes estimate (windows of 64 between resets and gaps)
-                assert!(n > 15_000, "{kind:?} {mode:?} baseline={baseline}: only {n} estimates compared");
+                assert!(n > 15_000, "{kind:?} {mode:?} build {build}: only {n} estimates compared");
             }
         }
     }
