@@ -55,6 +55,21 @@ fn s1_base_position() -> [f64; 3] {
     [0, 1, 2].map(|i| a[i].as_float().unwrap())
 }
 
+/// `rtkwave solve` arguments of one baseline run on its own: L1, `multipath`, `.pos` to `pos`.
+fn alone_args(
+    [rover, base, nav]: [&Path; 3],
+    base_pos: &str,
+    truth: [&str; 2],
+    multipath: &str,
+    pos: &Path,
+) -> Vec<String> {
+    let file = |p: &Path| p.to_string_lossy().into_owned();
+    let mut a = vec!["--rover".into(), file(rover), "--base".into(), file(base), "--nav".into(), file(nav)];
+    a.extend(["--base-pos", base_pos, truth[0], truth[1], "--freq", "l1", "--multipath", multipath].map(String::from));
+    a.extend(["--out".into(), file(pos)]);
+    a
+}
+
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -109,28 +124,14 @@ fn shared_inputs_give_the_outputs_of_separate_runs_on_s1() {
 
         // The same run on its own: byte-identical outputs.
         let (pos, json) = (dir.join(format!("{name}.single.pos")), dir.join(format!("{name}.single.json")));
-        let mut argv: Vec<String> = [
-            "--rover",
-            &s1.join("rover.rnx.gz").to_string_lossy(),
-            "--base",
-            &base.to_string_lossy(),
-            "--nav",
-            &s1.join("nav.rnx").to_string_lossy(),
-            "--base-pos",
+        let mut argv = alone_args(
+            [&s1.join("rover.rnx.gz"), base, &s1.join("nav.rnx")],
             &format!("{x},{y},{z}"),
-            "--truth-csv",
-            &s1.join("truth.csv").to_string_lossy(),
-            "--freq",
-            "l1",
-            "--multipath",
+            ["--truth-csv", &s1.join("truth.csv").to_string_lossy()],
             mp,
-            "--out",
-            &pos.to_string_lossy(),
-            "--summary",
-            &json.to_string_lossy(),
-        ]
-        .map(String::from)
-        .to_vec();
+            &pos,
+        );
+        argv.extend(["--summary".into(), json.to_string_lossy().into_owned()]);
         if extra.starts_with("elev_mask") {
             argv.extend(["--elev-mask".into(), "10".into()]);
         }
@@ -187,26 +188,13 @@ fn upc_baselines_sharing_their_files_match_separate_runs_and_the_published_coord
         let f3d = s.fixed.error_3d_rms_m.expect("fixed epochs");
         assert!(f3d < 0.03, "{mp}: fixed 3D RMS {f3d} m");
         let pos = dir.join(format!("{mp}.single.pos"));
-        let argv: Vec<String> = [
-            "--rover",
-            &data.join("UPC20770.11o.gz").to_string_lossy(),
-            "--base",
-            &data.join("UPC10770.11o.gz").to_string_lossy(),
-            "--nav",
-            &data.join("brdc0770.11n").to_string_lossy(),
-            "--base-pos",
+        let argv = alone_args(
+            [&data.join("UPC20770.11o.gz"), &data.join("UPC10770.11o.gz"), &data.join("brdc0770.11n")],
             &upc1.replace(' ', ""),
-            "--truth",
-            &format!("{},{},{}", upc2[0], upc2[1], upc2[2]),
-            "--freq",
-            "l1",
-            "--multipath",
+            ["--truth", &format!("{},{},{}", upc2[0], upc2[1], upc2[2])],
             mp,
-            "--out",
-            &pos.to_string_lossy(),
-        ]
-        .map(String::from)
-        .to_vec();
+            &pos,
+        );
         solve_cmd::run(&solve_args(&argv)).expect("single run");
         assert!(read(&out.join(format!("upc-{mp}.pos"))) == read(&pos), "upc-{mp}: .pos differs from the single run");
     }

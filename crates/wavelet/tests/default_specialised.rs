@@ -5,34 +5,13 @@
 //! steps, for both threshold kinds and window modes. No tolerance: the specialised code performs the same
 //! floating-point operations in the same order.
 
+mod common;
+use common::{default_config as config, Rng};
+
 use rtkwave_wavelet::{
     EstimatorConfig, EstimatorMode, Extrapolation, FastPath, Mode, NoiseSigma, SlidingEstimator, ThresholdKind,
     ThresholdRule, ThresholdScope, Wavelet,
 };
-
-fn config(kind: ThresholdKind, estimator_mode: EstimatorMode, extrapolation: Extrapolation) -> EstimatorConfig {
-    EstimatorConfig {
-        window: 64,
-        wavelet: Wavelet::new("rbio3.5").unwrap(),
-        levels: 4,
-        mode: Mode::Periodization,
-        rule: ThresholdRule { kind, sigma: NoiseSigma::Mad, scope: ThresholdScope::LevelDependent },
-        estimator_mode,
-        extrapolation,
-    }
-}
-
-/// xorshift64* in [0, 1): deterministic and platform independent.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 /// What happens at one step of a series.
 #[derive(Clone, Copy)]

@@ -5,34 +5,16 @@
 //! joining mid-run and lanes left idle, for both threshold kinds, both window modes and both the detected and
 //! the baseline build. No tolerance: the bank performs the estimator's floating-point operations.
 
-use rtkwave_wavelet::{
-    EstimatorConfig, EstimatorMode, Extrapolation, Mode, NoiseSigma, SeriesBank, SlidingEstimator, ThresholdKind,
-    ThresholdRule, ThresholdScope, Wavelet,
-};
+mod common;
+use common::Rng;
 
 fn config(kind: ThresholdKind, estimator_mode: EstimatorMode) -> EstimatorConfig {
-    EstimatorConfig {
-        window: 64,
-        wavelet: Wavelet::new("rbio3.5").unwrap(),
-        levels: 4,
-        mode: Mode::Periodization,
-        rule: ThresholdRule { kind, sigma: NoiseSigma::Mad, scope: ThresholdScope::LevelDependent },
-        estimator_mode,
-        extrapolation: Extrapolation::Hold,
-    }
+    common::default_config(kind, estimator_mode, Extrapolation::Hold)
 }
 
-/// xorshift64* in [0, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use rtkwave_wavelet::{
+    EstimatorConfig, EstimatorMode, Extrapolation, SeriesBank, SlidingEstimator, ThresholdKind, ThresholdScope,
+};
 
 /// One series: a pseudorange-like or a noise-like signal.
 struct Source {
