@@ -35,22 +35,46 @@ impl Geodetic {
             (n * (1.0 - e2) + self.height_m) * sl,
         )
     }
-    /// From ECEF (iterative, converges to < 1e-12 rad; the pole and the centre are handled).
+    /// From ECEF: Newton's method on z = Z + e² N(φ) sin φ (the fixed point of RTKLIB's `ecef2pos`, with
+    /// sin φ = z/√(X² + Y² + z²)), started at the ellipsoid's z = Z/(1 − e²); the pole and the centre are
+    /// handled.
+    ///
+    /// With g(z) = Z + e² N s, s = z/ρ, ρ = √(r² + z²), N = a/√w, w = 1 − e² s²:
+    /// g′(z) = e² N (1 + e² s²/w) r²/ρ³ and z ← z − (z − g(z))/(1 − g′(z)). The start is within ≈ e² h of the
+    /// fixed point (≈ 1 m at h = 166 m), so two steps reach it to ≈ 10⁻¹² m near the Earth's surface (the
+    /// second step, ≈ 10⁻⁷ m, ends the iteration; a few more for orbit heights), where the fixed-point
+    /// iteration from z = Z took six (each contracting by ≈ e²). Results agree with it to the rounding of h = ρ − N (≈ 10⁻⁸ m)
+    /// (`newton_matches_the_fixed_point_iteration`); about half the square roots and divisions.
     pub fn from_ecef(p: &Ecef) -> Self {
         let e2 = WGS84_F * (2.0 - WGS84_F);
         let r2 = p.x * p.x + p.y * p.y;
-        let mut z = p.z;
-        let mut zk = 0.0;
-        let mut v = WGS84_A_M;
+        let mut z = p.z / (1.0 - e2);
+        // h = ρ − N at the last evaluated z, and dh/dz there (for the last step: h to first order at the new z,
+        // off by ≈ step²/ρ)
+        let (mut h, mut dh_dz, mut last_step) = ((r2 + z * z).sqrt() - WGS84_A_M, 0.0, 0.0);
         for _ in 0..20 {
-            if (z - zk).abs() < 1e-6 {
+            let rho2 = r2 + z * z;
+            if !(rho2 > 0.0) {
                 break;
             }
-            zk = z;
-            let sinp = z / (r2 + z * z).sqrt();
-            v = WGS84_A_M / (1.0 - e2 * sinp * sinp).sqrt();
-            z = p.z + v * e2 * sinp;
+            let rho = rho2.sqrt();
+            let s = z / rho;
+            let w = 1.0 - e2 * s * s;
+            let v = WGS84_A_M / w.sqrt();
+            let f = z - p.z - e2 * v * s;
+            // ds/dz = r²/ρ³, dN/ds = e² N s / w
+            let ds_dz = r2 / (rho2 * rho);
+            let dg = e2 * v * (1.0 + e2 * s * s / w) * ds_dz;
+            let step = f / (1.0 - dg);
+            h = rho - v;
+            dh_dz = s - e2 * v * s / w * ds_dz;
+            last_step = step;
+            z -= step;
+            if step.abs() < 1e-6 {
+                break;
+            }
         }
+        let height_m = h - dh_dz * last_step;
         let lat = if r2 > 1e-12 {
             (z / r2.sqrt()).atan()
         } else if p.z > 0.0 {
@@ -59,7 +83,7 @@ impl Geodetic {
             -std::f64::consts::FRAC_PI_2
         };
         let lon = if r2 > 1e-12 { p.y.atan2(p.x) } else { 0.0 };
-        Geodetic { lat_rad: lat, lon_rad: lon, height_m: (r2 + z * z).sqrt() - v }
+        Geodetic { lat_rad: lat, lon_rad: lon, height_m }
     }
 }
 
@@ -123,6 +147,47 @@ mod tests {
         let (az, el) = azimuth_elevation(&r, &north);
         assert!(az.abs() < 1e-6 || (az - 2.0 * std::f64::consts::PI).abs() < 1e-6);
         assert!(el.abs() < 1e-3);
+    }
+
+    /// The fixed-point iteration from z = Z that `from_ecef` used before (RTKLIB `ecef2pos`), as reference.
+    fn fixed_point(p: &Ecef) -> Geodetic {
+        let e2 = WGS84_F * (2.0 - WGS84_F);
+        let r2 = p.x * p.x + p.y * p.y;
+        let (mut z, mut zk, mut v) = (p.z, 0.0, WGS84_A_M);
+        for _ in 0..100 {
+            if (z - zk).abs() < 1e-9 {
+                break;
+            }
+            zk = z;
+            let sinp = z / (r2 + z * z).sqrt();
+            v = WGS84_A_M / (1.0 - e2 * sinp * sinp).sqrt();
+            z = p.z + v * e2 * sinp;
+        }
+        let lat = if r2 > 1e-12 { (z / r2.sqrt()).atan() } else { std::f64::consts::FRAC_PI_2.copysign(p.z) };
+        let lon = if r2 > 1e-12 { p.y.atan2(p.x) } else { 0.0 };
+        Geodetic { lat_rad: lat, lon_rad: lon, height_m: (r2 + z * z).sqrt() - v }
+    }
+
+    /// Newton's iterate agrees with the fixed point (iterated to 10⁻⁹ m) to 2·10⁻⁸ m in height (h = ρ − N is a
+    /// difference of numbers up to 4·10⁷ m, whose ulp is 7.5·10⁻⁹ m) and 10⁻¹⁵ rad (6 nm) in latitude from 10 km below the ellipsoid to geostationary height, at every latitude; the pole
+    /// and the centre give the conventional values.
+    #[test]
+    fn newton_matches_the_fixed_point_iteration() {
+        for lat in (-90..=90).map(|d| d as f64) {
+            for h in [-10_000.0, -500.0, 0.0, 166.416, 3_000.0, 40_000.0, 800e3, 20_200e3, 35_786e3] {
+                let p = Geodetic::from_degrees(lat, 37.0, h).to_ecef();
+                let (a, b) = (Geodetic::from_ecef(&p), fixed_point(&p));
+                assert!((a.height_m - b.height_m).abs() < 2e-8, "lat {lat} h {h}: {} vs {}", a.height_m, b.height_m);
+                assert!((a.lat_rad - b.lat_rad).abs() < 1e-15, "lat {lat} h {h}: {} vs {}", a.lat_rad, b.lat_rad);
+                assert_eq!(a.lon_rad, b.lon_rad);
+                assert!((a.height_m - h).abs() < 2e-8, "lat {lat} h {h}: round trip {}", a.height_m);
+            }
+        }
+        let pole = Geodetic::from_ecef(&Vector3::new(0.0, 0.0, WGS84_A_M * (1.0 - WGS84_F)));
+        assert_eq!(pole.lat_rad, std::f64::consts::FRAC_PI_2);
+        assert!(pole.height_m.abs() < 1e-8, "{}", pole.height_m);
+        let centre = Geodetic::from_ecef(&Vector3::zeros());
+        assert_eq!((centre.lat_rad, centre.height_m), (-std::f64::consts::FRAC_PI_2, -WGS84_A_M));
     }
 
     proptest! {

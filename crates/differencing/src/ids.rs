@@ -28,9 +28,20 @@ impl FreqId {
         rtkwave_core::constants::carrier_hz(self.constellation, self.band)
     }
 
-    /// Wavelength λ = c / f, m.
+    /// Wavelength λ = c / f, m. The common carriers' quotients are compile-time constants (the same IEEE
+    /// division, so the same bits): the engine asks several times per observation and epoch.
+    #[inline]
     pub fn wavelength_m(self) -> Option<f64> {
-        self.carrier_hz().map(|f| rtkwave_core::constants::SPEED_OF_LIGHT_M_S / f)
+        use rtkwave_core::constants::{GPS_L1_HZ, GPS_L2_HZ, GPS_L5_HZ, SPEED_OF_LIGHT_M_S};
+        const L1_M: f64 = SPEED_OF_LIGHT_M_S / GPS_L1_HZ;
+        const L2_M: f64 = SPEED_OF_LIGHT_M_S / GPS_L2_HZ;
+        const L5_M: f64 = SPEED_OF_LIGHT_M_S / GPS_L5_HZ;
+        match self.carrier_hz()? {
+            f if f == GPS_L1_HZ => Some(L1_M),
+            f if f == GPS_L2_HZ => Some(L2_M),
+            f if f == GPS_L5_HZ => Some(L5_M),
+            f => Some(SPEED_OF_LIGHT_M_S / f),
+        }
     }
 }
 
@@ -106,5 +117,18 @@ mod tests {
         assert!(glo.wavelength_m().is_none());
         assert_eq!(p.rereferenced(SatId::gps(7)).to_string(), "G07-G12 GL1");
         assert_eq!(p.rereferenced(SatId::gps(12)).to_string(), "G12-G05 GL1");
+    }
+
+    /// The constant wavelengths are the run-time quotient c / f bit for bit, for every carrier rtkwave has.
+    #[test]
+    fn wavelengths_are_the_quotients() {
+        use Constellation::*;
+        for constellation in [Gps, Qzss, Galileo, Glonass, BeiDou, Sbas] {
+            for band in *b"125678" {
+                let f = FreqId { constellation, band };
+                let quotient = f.carrier_hz().map(|hz| rtkwave_core::constants::SPEED_OF_LIGHT_M_S / hz);
+                assert_eq!(f.wavelength_m().map(f64::to_bits), quotient.map(f64::to_bits), "{f}");
+            }
+        }
     }
 }

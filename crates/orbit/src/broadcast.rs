@@ -98,8 +98,19 @@ pub fn eccentric_anomaly_sin_cos(mean_anomaly_rad: f64, e: f64) -> Option<(f64, 
     // unchanged inside, so the result is the same bits either way).
     let shifted = mean_anomaly_rad + PI;
     let mean_anomaly_rad = if (0.0..TAU).contains(&shifted) { shifted } else { shifted.rem_euclid(TAU) } - PI;
-    let mut ek = if e > 0.8 { PI.copysign(mean_anomaly_rad) } else { mean_anomaly_rad };
-    let (mut sin_ek, mut cos_ek) = ek.sin_cos();
+    let ek = if e > 0.8 { PI.copysign(mean_anomaly_rad) } else { mean_anomaly_rad };
+    let (sin_ek, cos_ek) = ek.sin_cos();
+    kepler_newton(mean_anomaly_rad, e, (ek, sin_ek, cos_ek))
+}
+
+/// Newton's iteration of Kepler's equation from `(E, sin E, cos E)`, each iterate's sin/cos by angle addition
+/// with the step's ([`step_sin_cos`]), until a step is below [`KEPLER_TOL_RAD`].
+#[inline]
+fn kepler_newton(
+    mean_anomaly_rad: f64,
+    e: f64,
+    (mut ek, mut sin_ek, mut cos_ek): (f64, f64, f64),
+) -> Option<(f64, f64, f64)> {
     for _ in 0..KEPLER_MAX_ITER {
         let f = ek - e * sin_ek - mean_anomaly_rad;
         let step = f / (1.0 - e * cos_ek);
@@ -112,6 +123,41 @@ pub fn eccentric_anomaly_sin_cos(mean_anomaly_rad: f64, e: f64) -> Option<(f64, 
         }
     }
     None
+}
+
+/// Largest |M − M₀|, rad, for which [`eccentric_anomaly_sin_cos_near`] starts from the kept solution (≈ 20 s of
+/// GPS mean motion: the start is then within e·ΔM²/2 < 1.4·10⁻⁷ rad of the root, and Newton's second step is
+/// below [`KEPLER_TOL_RAD`]).
+pub const NEAR_START_MAX_RAD: f64 = 0.003;
+
+/// A cold-started solution of Kepler's equation kept to start later ones from ([`eccentric_anomaly_sin_cos_near`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeplerSolution {
+    /// Mean anomaly M (as given, not reduced), rad.
+    pub mean_anomaly_rad: f64,
+    /// Eccentricity e.
+    pub e: f64,
+    /// Eccentric anomaly E, rad, and its sine and cosine.
+    pub ek_rad: f64,
+    pub sin_ek: f64,
+    pub cos_ek: f64,
+}
+
+/// [`eccentric_anomaly_sin_cos`] of `mean_anomaly_rad` started from `near`, a solution of the same orbit within
+/// [`NEAR_START_MAX_RAD`] of mean anomaly: E₀ = E + ΔM/(1 − e cos E), whose sin/cos follow from the kept ones
+/// by angle addition with [`step_sin_cos`] of ΔE (no library call); two Newton iterations instead of four or
+/// five. `None` when `near` is of another eccentricity or too far, or M is not finite (the caller then takes
+/// the cold start and keeps it). Returns `(E, sin E, cos E)` with E on the branch of the unreduced M (only
+/// sin/cos matter to the orbit). `near` should itself be a cold start: a chain of near starts would add each
+/// start's rounding (≈ 10⁻¹⁶ rad) to the next.
+pub fn eccentric_anomaly_sin_cos_near(mean_anomaly_rad: f64, e: f64, near: &KeplerSolution) -> Option<(f64, f64, f64)> {
+    let dm = mean_anomaly_rad - near.mean_anomaly_rad;
+    if !(dm.abs() <= NEAR_START_MAX_RAD && near.e == e && e.is_finite()) {
+        return None;
+    }
+    let de = dm / (1.0 - e * near.cos_ek);
+    let (s0, c0) = add_angle((near.sin_ek, near.cos_ek), step_sin_cos(de));
+    kepler_newton(mean_anomaly_rad, e, (near.ek_rad + de, s0, c0))
 }
 
 /// `a − b` in seconds, correctly rounded (integer nanoseconds divided by 10⁹, so that whole seconds are exact).
@@ -244,6 +290,27 @@ pub(crate) fn kepler_validated(eph: &GpsEphemeris, c: &RecordConstants, t: GpsTi
     kepler_with(eph, c.a_m, c.n_rad_s, t)
 }
 
+/// [`kepler_validated`] started from `near` when it is close enough ([`eccentric_anomaly_sin_cos_near`]), else
+/// cold-started; returns the cold solution to keep for later starts (`None` when started from `near`).
+pub(crate) fn kepler_validated_near(
+    eph: &GpsEphemeris,
+    c: &RecordConstants,
+    t: GpsTime,
+    near: Option<&KeplerSolution>,
+) -> Result<(KeplerState, Option<KeplerSolution>), OrbitError> {
+    let tk_s = seconds_between(t, eph.toe);
+    let mk = eph.m0_rad + c.n_rad_s * tk_s;
+    let not_converged = OrbitError::KeplerNotConverged { sat: eph.sat, toe: eph.toe, e: eph.e };
+    let (sin_ek, cos_ek, kept) = match near.and_then(|n| eccentric_anomaly_sin_cos_near(mk, eph.e, n)) {
+        Some((_, sin_ek, cos_ek)) => (sin_ek, cos_ek, None),
+        None => {
+            let (ek, sin_ek, cos_ek) = eccentric_anomaly_sin_cos(mk, eph.e).ok_or(not_converged)?;
+            (sin_ek, cos_ek, Some(KeplerSolution { mean_anomaly_rad: mk, e: eph.e, ek_rad: ek, sin_ek, cos_ek }))
+        }
+    };
+    Ok((KeplerState { tk_s, n_rad_s: c.n_rad_s, a_m: c.a_m, sin_ek, cos_ek }, kept))
+}
+
 fn kepler_with(eph: &GpsEphemeris, a_m: f64, n_rad_s: f64, t: GpsTime) -> Result<KeplerState, OrbitError> {
     // t_k = t − t_oe; GpsTime is continuous across weeks, so no week-crossover fold is needed here.
     let tk_s = seconds_between(t, eph.toe);
@@ -347,6 +414,48 @@ pub(crate) fn state_from_kepler(eph: &GpsEphemeris, c: &RecordConstants, t: GpsT
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Started from a kept cold solution up to [`NEAR_START_MAX_RAD`] away (1 s steps of mean motion, a new cold
+    /// solution kept when the last is too far), Kepler's equation gives the cold start's E to 10⁻¹⁴ rad and sin E,
+    /// cos E to 4·10⁻¹⁵ (two ulps of M ≤ 8 rad: the cold start's own reduction of M rounds so), for GPS
+    /// eccentricities over whole orbits; a start too far away or of another
+    /// eccentricity is refused.
+    #[test]
+    fn near_start_gives_the_cold_solution() {
+        let n = 1.458e-4;
+        let mut near_starts = 0;
+        for e in [0.0, 0.004, 0.012, 0.03] {
+            for m_start in [-3.0, -0.1, 0.0, 1.0, 3.1, 7.5] {
+                let mut kept: Option<KeplerSolution> = None;
+                for k in 0..3600 {
+                    let m = m_start + n * k as f64;
+                    let (e0, s0, c0) = eccentric_anomaly_sin_cos(m, e).unwrap();
+                    let (ek, s, c) = match kept.as_ref().and_then(|near| eccentric_anomaly_sin_cos_near(m, e, near)) {
+                        Some(v) => {
+                            near_starts += 1;
+                            v
+                        }
+                        None => {
+                            kept = Some(KeplerSolution { mean_anomaly_rad: m, e, ek_rad: e0, sin_ek: s0, cos_ek: c0 });
+                            (e0, s0, c0)
+                        }
+                    };
+                    // the near start keeps the branch of the unreduced M; the cold one reduces M to [−π, π)
+                    let turns = ((ek - e0) / std::f64::consts::TAU).round();
+                    assert!((ek - e0 - turns * std::f64::consts::TAU).abs() < 1e-14, "e {e} M {m}: {ek} vs {e0}");
+                    assert!(
+                        (s - s0).abs() < 4e-15 && (c - c0).abs() < 4e-15,
+                        "e {e} M {m}: ({s}, {c}) vs ({s0}, {c0})"
+                    );
+                }
+            }
+        }
+        assert!(near_starts > 20 * 3600, "{near_starts} near starts");
+        let near = KeplerSolution { mean_anomaly_rad: 1.0, e: 0.01, ek_rad: 1.0085, sin_ek: 0.846, cos_ek: 0.533 };
+        assert!(eccentric_anomaly_sin_cos_near(1.0 + 2.0 * NEAR_START_MAX_RAD, 0.01, &near).is_none());
+        assert!(eccentric_anomaly_sin_cos_near(1.001, 0.02, &near).is_none());
+        assert!(eccentric_anomaly_sin_cos_near(f64::NAN, 0.01, &near).is_none());
+    }
     use rtkwave_core::SatId;
 
     /// A circular, unperturbed orbit: the algorithm must reduce to textbook geometry.

@@ -120,6 +120,17 @@ pub struct EpochStates {
     /// instead of every epoch.
     selections: Vec<Option<StableSelection>>,
     selections_of: Option<u64>,
+    /// GPS PRN → the last cold-started Kepler solution and its record (t_oe, M₀), to start the next epochs'
+    /// from ([`broadcast::eccentric_anomaly_sin_cos_near`], within ≈ 20 s of it).
+    kepler_starts: Vec<Option<KeplerStart>>,
+}
+
+/// A kept Kepler solution of one satellite (`EpochStates::kepler_starts`).
+#[derive(Debug, Clone, Copy)]
+struct KeplerStart {
+    toe: GpsTime,
+    m0_bits: u64,
+    solution: broadcast::KeplerSolution,
 }
 
 /// No entry for this PRN.
@@ -135,6 +146,7 @@ impl EpochStates {
             index: [NOT_CACHED; 256],
             selections: vec![None; 256],
             selections_of: None,
+            kepler_starts: vec![None; 256],
         }
     }
 
@@ -150,6 +162,7 @@ impl EpochStates {
         self.kepler.clear();
         if self.selections_of != Some(store.fingerprint()) {
             self.selections.iter_mut().for_each(|s| *s = None);
+            self.kepler_starts.iter_mut().for_each(|s| *s = None);
             self.selections_of = Some(store.fingerprint());
         }
         // Two passes (loop fission): Kepler's equation of every satellite, then every state and acceleration,
@@ -180,8 +193,20 @@ impl EpochStates {
             };
             let Some((eph, c)) = store.selected(&selection) else { continue };
             let t_ref = broadcast::add_seconds(epoch.time, -p_m / SPEED_OF_LIGHT_M_S);
-            // The store's records were validated when it was built.
-            let Ok(k) = broadcast::kepler_validated(eph, c, t_ref) else { continue };
+            // The store's records were validated when it was built. Kepler's equation from the previous
+            // epoch's solution of the same record (module docs).
+            let start = &mut self.kepler_starts[obs.sat.prn as usize];
+            let near = match start {
+                Some(k) if k.toe == eph.toe && k.m0_bits == eph.m0_rad.to_bits() => Some(k.solution),
+                _ => None,
+            };
+            let Ok((k, cold)) = broadcast::kepler_validated_near(eph, c, t_ref, near.as_ref()) else {
+                *start = None;
+                continue;
+            };
+            if let Some(solution) = cold {
+                *start = Some(KeplerStart { toe: eph.toe, m0_bits: eph.m0_rad.to_bits(), solution });
+            }
             let slot = &mut self.index[obs.sat.prn as usize];
             if *slot == NOT_CACHED && self.entries.len() < NOT_CACHED as usize {
                 *slot = self.entries.len() as u16;
@@ -308,8 +333,11 @@ mod tests {
         assert!(c.state_at(t0.add_s(1.5 * MAX_EXPANSION_S)).is_none());
     }
 
-    /// A table kept from epoch to epoch (its record selections cached) against a new table every epoch: the same
-    /// records and the same bits, over six hours of 11 s epochs across t_oe changes, and after a change of store.
+    /// A table kept from epoch to epoch (its record selections and Kepler solutions kept) against a new table
+    /// every epoch: the same records, and the same states to the rounding of the exact evaluation (the kept
+    /// table starts Kepler's equation from a kept cold solution: an ulp or two of the unit circle, ≈ 10⁻⁸ m on
+    /// the orbit radius), over six hours of 11 s epochs across
+    /// t_oe changes, and after a change of store.
     #[test]
     fn cached_selections_give_the_fresh_tables() {
         use crate::test_support::g06_0600;
@@ -329,8 +357,10 @@ mod tests {
             assert_eq!(kept.entries().len(), fresh.entries().len(), "{time}");
             for (a, b) in kept.entries().iter().zip(fresh.entries()) {
                 assert_eq!(a.ephemeris.iode, b.ephemeris.iode);
-                assert_eq!(a.state.pos_m, b.state.pos_m);
-                assert_eq!(a.state.clock_bias_s.to_bits(), b.state.clock_bias_s.to_bits());
+                let dp = (a.state.pos_m - b.state.pos_m).norm();
+                assert!(dp < 5e-8, "{time}: position {dp} m apart");
+                let dc = (a.state.clock_bias_s - b.state.clock_bias_s).abs();
+                assert!(dc < 1e-19, "{time}: clock {dc} s apart");
             }
         }
     }

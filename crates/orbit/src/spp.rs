@@ -130,6 +130,15 @@ pub struct SppConfig {
     /// it by less than [`Self::convergence_m`]). Position, clock, satellites used and the `Ok`/`Err` outcome are
     /// the same either way (module docs).
     pub post_fit: bool,
+    /// Take a Gauss–Newton step that moves the position by less than this, m, as the last one (default `None`:
+    /// iterate until [`Self::convergence_m`]), when it needs no re-evaluation of the atmosphere. For a caller
+    /// that starts from the previous epoch's solution and needs the position to well below a millimetre only
+    /// (the engine's seed): after a step d the linearisation's remainder is ≤ |d|²/(2ρ) per satellite and the
+    /// Jacobian moves by ≈ |d|/ρ (ρ ≈ 2·10⁷ m), so the step that would follow is of order
+    /// κ·|d|·(|v̂| + |d|)/ρ, κ the geometry's amplification and v̂ the post-fit residuals (metres): ≈ 10⁻⁶ m for
+    /// |d| < 1 m ([`ATMOSPHERE_REUSE_M`], below which the next linearisation would not re-evaluate the
+    /// atmosphere either). Saves the second of the two linearisations a seeded epoch takes.
+    pub accept_step_below_m: Option<f64>,
 }
 
 impl Default for SppConfig {
@@ -145,6 +154,7 @@ impl Default for SppConfig {
             max_iterations: 10,
             convergence_m: 1e-4,
             post_fit: true,
+            accept_step_below_m: None,
         }
     }
 }
@@ -428,7 +438,9 @@ impl SppSolver {
             }
             x += dx;
             last_step = dx.norm();
-            if last_step < cfg.convergence_m {
+            let position_step_m = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
+            let accepted = cfg.accept_step_below_m.is_some_and(|t| position_step_m < t) && !self.would_evaluate(&x);
+            if last_step < cfg.convergence_m || accepted {
                 // Residuals, DOPs and counts at the converged estimate. Without the post-fit pass, the last
                 // iteration's when the pass would not re-evaluate the atmosphere: the same candidates below the
                 // mask, the same ranges' validity (x is finite), hence the same counts (module docs).
@@ -755,6 +767,62 @@ mod tests {
                 assert!((ra.residual_m - rb.residual_m).abs() < 2e-4, "{} {}", ra.residual_m, rb.residual_m);
             }
         }
+    }
+
+    /// [`SppConfig::accept_step_below_m`]: from seeds within the limit of the solution, with pseudoranges
+    /// perturbed by metres (post-fit residuals as in real data), the one-step position and clock are within
+    /// 10⁻⁵ m of the fully iterated ones (the bound of the config's docs: ≈ 10⁻⁶ m), and so are the solutions
+    /// from seeds farther off whose later step is accepted; a solve that takes no shorter path gives the same
+    /// bits.
+    #[test]
+    fn accepted_first_steps_are_within_a_micrometre_scale_of_convergence() {
+        let store = EphemerisStore::new(constellation());
+        let rx = Ecef::from(UPC1);
+        let klob = klob();
+        let mut full = SppSolver::new(SppConfig { post_fit: false, ..Default::default() });
+        let mut one =
+            SppSolver::new(SppConfig { post_fit: false, accept_step_below_m: Some(1.0), ..Default::default() });
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let (mut accepted, mut worst) = (0, 0.0f64);
+        for k in 0..200 {
+            let t = GpsTime::from_week_tow(1575, 363_600.0 + 11.0 * k as f64);
+            let mut epoch = synthetic_epoch(&store, &rx, t, 1e-4);
+            for s in &mut epoch.sats {
+                for (_, v) in &mut s.signals {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    v.value += 6.0 * ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5);
+                }
+            }
+            let states = {
+                let mut s = EpochStates::with_capacity(64);
+                s.fill(&store, &epoch);
+                s
+            };
+            let reference = full.solve_with_states(&epoch, &store, &states, Some(&klob), None).unwrap();
+            let off = [0.05, 0.3, 0.6, 2.0, 30.0][k % 5];
+            let seed = SppSeed {
+                pos_m: reference.pos_m + Ecef::new(off, -off, 0.5 * off),
+                clock_bias_s: Some(reference.clock_bias_s + 3e-8),
+            };
+            let a = full.solve_with_states(&epoch, &store, &states, Some(&klob), Some(&seed)).unwrap();
+            let b = one.solve_with_states(&epoch, &store, &states, Some(&klob), Some(&seed)).unwrap();
+            if b.iterations < a.iterations {
+                accepted += 1;
+                let d = (a.pos_m - b.pos_m).norm();
+                let dc = (a.clock_bias_s - b.clock_bias_s).abs() * SPEED_OF_LIGHT_M_S;
+                assert!(d < 1e-5 && dc < 1e-5, "seed {off} m off: {d} m, clock {dc} m");
+                worst = worst.max(d.max(dc));
+            } else {
+                assert_eq!(a.pos_m.map(f64::to_bits), b.pos_m.map(f64::to_bits));
+                assert_eq!((a.clock_bias_s.to_bits(), a.iterations), (b.clock_bias_s.to_bits(), b.iterations));
+            }
+            assert_eq!(a.n_used, b.n_used);
+        }
+        // every seed (the 2 and 30 m ones at their second or third step)
+        assert!(accepted >= 100, "{accepted} one-step solutions");
+        eprintln!("{accepted} one-step solutions, worst {worst:.2e} m from the iterated ones");
     }
 
     #[test]

@@ -12,6 +12,9 @@
 //! - the per-epoch distribution: every epoch of the session timed on its own, best of 3 sessions per epoch;
 //!   median, 90th and 99th percentiles and maximum are printed and written to
 //!   `<target>/criterion/epoch/per_epoch.json` for `cargo xtask bench`.
+//!
+//! For profiling: `RTKWAVE_EPOCH_CASES=wav_l1l2` keeps the cases whose names start so (comma-separated),
+//! `RTKWAVE_EPOCH_RUNS=20` times 20 sessions per case instead of 3.
 
 use clap::Parser;
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -113,10 +116,18 @@ impl Case {
     }
 }
 
+/// The cases, all four unless `RTKWAVE_EPOCH_CASES` names some (comma-separated prefixes of the case names,
+/// e.g. `wav_l1l2`: for profiling one case).
 fn cases() -> Vec<Case> {
+    let only = std::env::var("RTKWAVE_EPOCH_CASES").unwrap_or_default();
+    let wanted = |name: &str| only.is_empty() || only.split(',').any(|p| !p.is_empty() && name.starts_with(p));
     let mut v = Vec::new();
     for freq in ["l1", "l1l2"] {
         for mp in ["none", "wavelet"] {
+            let strategy = if mp == "none" { "standard" } else { "wav" };
+            if !wanted(&format!("{strategy}_{freq}")) {
+                continue;
+            }
             match Case::load(freq, mp) {
                 Some(c) => v.push(c),
                 None => eprintln!("epoch bench: no data for {freq} {mp}; skipped"),
@@ -187,8 +198,10 @@ fn target_dir() -> PathBuf {
 
 fn distribution(cases: &[Case]) {
     let mut rows = Vec::new();
+    // `RTKWAVE_EPOCH_RUNS`: sessions per case (default 3; more for profiling).
+    let runs = std::env::var("RTKWAVE_EPOCH_RUNS").ok().and_then(|v| v.parse().ok()).unwrap_or(3usize).max(1);
     for case in cases {
-        let t = per_epoch_us(case, 3);
+        let t = per_epoch_us(case, runs);
         let row = serde_json::json!({
             "case": case.name,
             "epochs": t.len(),

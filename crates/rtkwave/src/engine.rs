@@ -209,7 +209,10 @@ pub struct Engine {
     dd: DdEpoch,
     filter: KalmanFilter,
     state: Option<FilterState>,
+    /// The state before this epoch's update, for the literal WAV re-run (`residuals = "float"` only).
     snapshot: Option<FilterState>,
+    /// The predicted state vector x⁻ of this epoch (the fixed-residual test and the `"fixed"` WAV feed).
+    prior_x: Vec<f64>,
     model: MeasurementModel,
     locks: Vec<Lock>,
     amb: Vec<DdAmbiguity>,
@@ -280,11 +283,15 @@ impl Engine {
             }
             _ => None,
         };
-        // The engine reads the SPP's position and clock only (the seed of steps 2 and 3): no post-fit pass (its
-        // residuals and DOPs), which leaves position, clock and outcome bit for bit the same (`SppConfig::post_fit`).
+        // The engine reads the SPP's position and clock only (the seed of steps 2 and 3, σ 30 m and the emission
+        // times): no post-fit pass (its residuals and DOPs), which leaves position, clock and outcome bit for bit
+        // the same (`SppConfig::post_fit`), and a step below 1 m from the previous epoch's solution is the last
+        // (`SppConfig::accept_step_below_m`: ≈ 10⁻⁶ m from the fully iterated solution; one linearisation per
+        // epoch instead of two).
         let spp = SppSolver::new(SppConfig {
             elevation_mask_rad: 10f64.to_radians(),
             post_fit: false,
+            accept_step_below_m: Some(rtkwave_orbit::spp::ATMOSPHERE_REUSE_M),
             ..SppConfig::default()
         });
         Ok(Engine {
@@ -300,6 +307,7 @@ impl Engine {
             filter,
             state: None,
             snapshot: None,
+            prior_x: Vec::with_capacity(9 + MAX_AMBIGUITIES),
             model,
             locks: Vec::with_capacity(MAX_AMBIGUITIES),
             amb: Vec::with_capacity(MAX_AMBIGUITIES),
@@ -431,15 +439,20 @@ impl Engine {
             return EpochOutcome::FilterFailure;
         }
 
-        // 5. Float update (with the snapshot WAV needs).
+        // 5. Float update (with the predicted state the validation and WAV need).
         self.corrections_m.clear();
         self.corrections_m.resize(self.dd.obs.len(), 0.0);
         self.code_weights();
-        let snapshot = self.snapshot.get_or_insert_with(|| state.clone());
-        snapshot.clone_from(&state);
+        self.prior_x.clear();
+        self.prior_x.extend_from_slice(state.x());
         // "cmc": code from the code-minus-carrier series, phase as "fixed".
         let cmc_code = self.cfg.multipath.residuals == "cmc";
         let fixed_residuals = matches!(self.cfg.multipath.residuals.as_str(), "fixed" | "cmc");
+        if self.multipath.is_some() && !fixed_residuals {
+            // the whole state (covariance included) only where step 6 re-runs the update from it
+            let snapshot = self.snapshot.get_or_insert_with(|| state.clone());
+            snapshot.clone_from(&state);
+        }
         if let (Some(mp), true) = (self.multipath.as_mut(), fixed_residuals) {
             // 6 (before 5). WAV with the estimates of the previous (fixed) epoch, or the code-minus-carrier
             // series: the corrections are known before the update, so one corrected update is the whole step.
@@ -522,8 +535,8 @@ impl Engine {
         let cmc_code = self.cfg.multipath.residuals == "cmc";
         let Some(mp) = self.multipath.as_mut() else { return };
         if fixed {
-            if let Some(pred) = self.snapshot.as_ref() {
-                let x_pred = pred.x();
+            {
+                let x_pred = &self.prior_x[..];
                 let x_fix = self.filter.last_fix().fixed_state();
                 let innovation = self.model.innovation();
                 // Every row's columns are < the model's column count (the state dimension it was filled for).
@@ -798,15 +811,15 @@ impl Engine {
             }
             // Rule 2: fixed-solution residuals (RTKLIB valpos), excluding the worst pair and searching again.
             if acfg.fixed_residual_sigma > 0.0 {
-                let Some(prior) = self.snapshot.as_ref() else {
+                if self.prior_x.is_empty() {
                     self.solution.fix_reason = "no prior state for the residual test";
                     return EpochOutcome::Float;
-                };
+                }
                 let (dd, rows) = (&self.dd, &self.used_rows);
                 let worst = max_normalized_fixed_residual_sparse(
                     self.model.innovation(),
                     self.model.r(),
-                    prior.x(),
+                    &self.prior_x,
                     fix.fixed_state(),
                     &self.rows_h,
                     |i| rows.get(i).is_some_and(|&k| dd.obs[k].kind == DdKind::Phase),
