@@ -262,10 +262,56 @@ impl DdEpoch {
     pub fn sd(&self, sat: SatId, freq: FreqId, kind: DdKind) -> Option<&SdObs> {
         self.sds.iter().find(|s| s.sat == sat && s.freq == freq && s.kind == kind)
     }
+    /// [`Self::sd`] searching from index `hint` on (then from the start): with `hint` one past the previous
+    /// find, a walk through the satellites in their order finds each at once (the SDs of a frequency are
+    /// stored by kind, each in satellite order). Returns the index with the SD.
+    pub fn sd_from(&self, hint: usize, sat: SatId, freq: FreqId, kind: DdKind) -> Option<(usize, &SdObs)> {
+        let hint = hint.min(self.sds.len());
+        let (head, tail) = self.sds.split_at(hint);
+        let is = |s: &&SdObs| s.sat == sat && s.freq == freq && s.kind == kind;
+        match tail.iter().position(|s| is(&s)) {
+            Some(i) => Some((hint + i, &tail[i])),
+            None => head.iter().position(|s| is(&s)).map(|i| (i, &head[i])),
+        }
+    }
     /// The DD o−c of satellite `sat` against **any** satellite `reference` of the same frequency, from the
     /// single differences, m: `SD(sat) − SD(reference)`. This is what keeps a per-satellite series continuous
     /// whichever reference the filter uses.
     pub fn omc_against(&self, reference: SatId, sat: SatId, freq: FreqId, kind: DdKind) -> Option<f64> {
         Some(self.sd(sat, freq, kind)?.omc_m - self.sd(reference, freq, kind)?.omc_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sd_from` finds what `sd` finds, from every hint, including absent SDs.
+    #[test]
+    fn sd_from_is_sd_from_any_hint() {
+        let mut dd = DdEpoch::with_capacity(16);
+        for freq in [FreqId::GPS_L1, FreqId::GPS_L2] {
+            for kind in [DdKind::Phase, DdKind::Code] {
+                for prn in [3u8, 7, 11, 19] {
+                    let omc_m = f64::from(prn) + if kind == DdKind::Code { 0.5 } else { 0.0 };
+                    dd.sds.push(SdObs { sat: SatId::gps(prn), freq, kind, omc_m, variance_m2: 1.0 });
+                }
+            }
+        }
+        for hint in 0..=dd.sds.len() + 2 {
+            for freq in [FreqId::GPS_L1, FreqId::GPS_L2, FreqId::GPS_L5] {
+                for kind in [DdKind::Phase, DdKind::Code] {
+                    for prn in [3u8, 5, 7, 11, 19] {
+                        let sat = SatId::gps(prn);
+                        let a = dd.sd(sat, freq, kind);
+                        let b = dd.sd_from(hint, sat, freq, kind);
+                        assert_eq!(a, b.map(|(_, s)| s), "hint {hint} {freq} {kind:?} G{prn}");
+                        if let Some((i, s)) = b {
+                            assert_eq!(&dd.sds[i], s);
+                        }
+                    }
+                }
+            }
+        }
     }
 }

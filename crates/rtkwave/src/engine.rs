@@ -612,13 +612,16 @@ impl Engine {
             self.locks.retain(|l| l.key != key);
         }
         let var = AMBIGUITY_INIT_STD_CYCLES * AMBIGUITY_INIT_STD_CYCLES;
+        let (mut phase_hint, mut code_hint) = (0, 0);
         for s in &self.dd.sats {
             let key = ambiguity_key(s.sat, s.freq);
-            let (Some(phase), Some(code)) =
-                (self.dd.sd(s.sat, s.freq, DdKind::Phase), self.dd.sd(s.sat, s.freq, DdKind::Code))
-            else {
+            let (Some((ip, phase)), Some((ic, code))) = (
+                self.dd.sd_from(phase_hint, s.sat, s.freq, DdKind::Phase),
+                self.dd.sd_from(code_hint, s.sat, s.freq, DdKind::Code),
+            ) else {
                 continue;
             };
+            (phase_hint, code_hint) = (ip + 1, ic + 1);
             let Some(lambda) = s.freq.wavelength_m() else { continue };
             // Φ_SD − P_SD/λ: the receiver clocks and the geometry cancel, the SD ambiguity remains (cycles).
             let init = (phase.omc_m - code.omc_m) / lambda;
