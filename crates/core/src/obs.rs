@@ -89,11 +89,25 @@ impl SatObs {
         self.signals.iter().find(|(c, _)| *c == code).map(|(_, v)| v)
     }
     /// The first observed code of `kind` on `band` whose attribute is in `attributes` (in that priority order).
+    ///
+    /// One pass over the signals: of those of `kind` and `band`, the one whose attribute ranks first in
+    /// `attributes` (the first such signal on a tie, as [`Self::get`] finds it), instead of one scan of the
+    /// signals per attribute tried.
     pub fn find(&self, kind: u8, band: u8, attributes: &[u8]) -> Option<(ObsCode, &ObsValue)> {
-        attributes.iter().find_map(|&a| {
-            let code = ObsCode([kind, band, a]);
-            self.get(code).map(|v| (code, v))
-        })
+        let mut best: Option<(usize, ObsCode, &ObsValue)> = None;
+        for (code, v) in &self.signals {
+            if code.0[0] != kind || code.0[1] != band {
+                continue;
+            }
+            let Some(rank) = attributes.iter().position(|&a| a == code.0[2]) else { continue };
+            if best.is_none_or(|(r, _, _)| rank < r) {
+                best = Some((rank, *code, v));
+                if rank == 0 {
+                    break;
+                }
+            }
+        }
+        best.map(|(_, code, v)| (code, v))
     }
 }
 
@@ -153,5 +167,35 @@ mod tests {
         assert_eq!(c.to_string(), "L2W");
         assert!(ObsCode::new("X1").is_err());
         assert!(ObsCode::new("Q1C").is_err());
+    }
+
+    /// `find` is the first attribute in priority order that `get` finds, over random signal lists (with
+    /// repeated codes) and attribute lists.
+    #[test]
+    fn find_is_get_in_priority_order() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |n: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n) as usize
+        };
+        let (kinds, bands, attrs) = (*b"CLDS", *b"125", *b"CWPXL");
+        for _ in 0..20_000 {
+            let signals: Vec<(ObsCode, ObsValue)> = (0..next(10))
+                .map(|i| {
+                    let code = ObsCode([kinds[next(4)], bands[next(3)], attrs[next(5)]]);
+                    (code, ObsValue { value: i as f64, lli: None, snr: None })
+                })
+                .collect();
+            let obs = SatObs { sat: crate::SatId::gps(1), signals };
+            let priority: Vec<u8> = (0..next(4)).map(|_| attrs[next(5)]).collect();
+            let (kind, band) = (kinds[next(4)], bands[next(3)]);
+            let expected = priority.iter().find_map(|&a| {
+                let code = ObsCode([kind, band, a]);
+                obs.get(code).map(|v| (code, v))
+            });
+            assert_eq!(obs.find(kind, band, &priority), expected, "{:?} {priority:?}", obs.signals);
+        }
     }
 }
