@@ -54,7 +54,7 @@ impl Geodetic {
         let (mut h, mut dh_dz, mut last_step) = ((r2 + z * z).sqrt() - WGS84_A_M, 0.0, 0.0);
         for _ in 0..20 {
             let rho2 = r2 + z * z;
-            if !(rho2 > 0.0) {
+            if rho2.is_nan() || rho2 <= 0.0 {
                 break;
             }
             let rho = rho2.sqrt();

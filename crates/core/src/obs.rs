@@ -150,6 +150,32 @@ pub struct ObsEpoch {
 }
 
 impl ObsEpoch {
+    /// Asks the CPU to start loading this epoch's records (the satellite list and every satellite's signals)
+    /// into its caches, without waiting for them; values are not touched. For a consumer that processes epochs
+    /// in order: called on the next epoch while it works on the current one, it overlaps the cache misses of
+    /// the next epoch's first reads (the records of a file parsed beforehand are long out of cache when their
+    /// turn comes: ≈ 1.3 µs of an `rtkwave` engine epoch on the UPC pair, one allocation per satellite).
+    /// Nothing on targets other than x86-64.
+    #[inline]
+    pub fn prefetch(&self) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            const LINE: usize = 64;
+            let lines = |p: *const i8, bytes: usize| {
+                for off in (0..bytes).step_by(LINE) {
+                    // SAFETY: a prefetch reads nothing and cannot fault; `p + off` stays inside the allocation
+                    // (off < bytes, its size).
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(off)) };
+                }
+            };
+            lines(self.sats.as_ptr().cast(), std::mem::size_of_val(&self.sats[..]));
+            for s in &self.sats {
+                lines(s.signals.as_ptr().cast(), std::mem::size_of_val(&s.signals[..]));
+            }
+        }
+    }
+
     /// The observations of one satellite, if present (binary search: `sats` is sorted).
     pub fn sat(&self, sat: SatId) -> Option<&SatObs> {
         self.sats.binary_search_by(|s| s.sat.cmp(&sat)).ok().map(|i| &self.sats[i])

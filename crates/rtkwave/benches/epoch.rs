@@ -93,8 +93,13 @@ impl Case {
         Engine::new(self.cfg.clone(), store, self.inputs.nav.klobuchar, self.inputs.base_pos_m).expect("engine")
     }
 
-    /// Processes matched epoch `k` and appends its `.pos` line to `out` (the output part of an epoch).
+    /// Processes matched epoch `k` and appends its `.pos` line to `out` (the output part of an epoch), with the
+    /// prefetch of epoch k + 1's records that `rtkwave solve`'s loop issues (`ObsEpoch::prefetch`).
     fn epoch(&self, engine: &mut Engine, k: usize, out: &mut String) {
+        if let Some(next) = self.matches.get(k + 1) {
+            self.inputs.base.epochs[next.base_index].prefetch();
+            self.inputs.rover.epochs[next.rover_index].prefetch();
+        }
         let m = &self.matches[k];
         let sol = engine.process(&self.inputs.base.epochs[m.base_index], &self.inputs.rover.epochs[m.rover_index]);
         if sol.has_solution() {

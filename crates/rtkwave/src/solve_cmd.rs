@@ -391,7 +391,12 @@ pub fn run_engine(
         .map_err(|e| Error::Argument(e.to_string()))?;
     let mut builder = SummaryBuilder::new(inputs.base_pos_m, inputs.truth.clone(), baseline_length_m);
     let mut records = Vec::with_capacity(matches.len());
-    for m in &matches {
+    for (j, m) in matches.iter().enumerate() {
+        // the next epoch's records on their way into the cache while this one is processed (`ObsEpoch::prefetch`)
+        if let Some(next) = matches.get(j + 1) {
+            inputs.base.epochs[next.base_index].prefetch();
+            inputs.rover.epochs[next.rover_index].prefetch();
+        }
         engine.process(&inputs.base.epochs[m.base_index], &inputs.rover.epochs[m.rover_index]);
         let sol = engine.solution();
         builder.push(sol);
