@@ -104,7 +104,9 @@ pub fn eccentric_anomaly_sin_cos(mean_anomaly_rad: f64, e: f64) -> Option<(f64, 
 }
 
 /// Newton's iteration of Kepler's equation from `(E, sin E, cos E)`, each iterate's sin/cos by angle addition
-/// with the step's ([`step_sin_cos`]), until a step is below [`KEPLER_TOL_RAD`].
+/// with the step's ([`step_sin_cos`]), until a step is below [`KEPLER_TOL_RAD`] or certifies the new iterate to
+/// [`KEPLER_QUADRATIC_TOL_RAD`]: with f(E) = E − e sin E − M, |f″| ≤ e and f′ ≥ 1 − e, Newton's error after a
+/// step s is ≈ e·s²/(2(1 − e)), so e·s²/(1 − e) below the tolerance (a factor 2 of margin) bounds it.
 #[inline]
 fn kepler_newton(
     mean_anomaly_rad: f64,
@@ -118,12 +120,16 @@ fn kepler_newton(
         // sin(E − step), cos(E − step).
         let (sd, cd) = step_sin_cos(step);
         (sin_ek, cos_ek) = (sin_ek * cd - cos_ek * sd, cos_ek * cd + sin_ek * sd);
-        if step.abs() < KEPLER_TOL_RAD {
+        if step.abs() < KEPLER_TOL_RAD || e * step * step < KEPLER_QUADRATIC_TOL_RAD * (1.0 - e) {
             return Some((ek, sin_ek, cos_ek));
         }
     }
     None
 }
+
+/// The error of the last Newton iterate that [`kepler_newton`] accepts by the quadratic bound, rad (below an
+/// ulp of E for |E| ≥ 1; a GPS orbit's 2.66·10⁷ m radius turns it into 3 nm).
+const KEPLER_QUADRATIC_TOL_RAD: f64 = 1e-16;
 
 /// Largest |M − M₀|, rad, for which [`eccentric_anomaly_sin_cos_near`] starts from the kept solution (≈ 20 s of
 /// GPS mean motion: the start is then within e·ΔM²/2 < 1.4·10⁻⁷ rad of the root, and Newton's second step is
@@ -500,6 +506,24 @@ mod tests {
                 let ek = eccentric_anomaly(m, e).unwrap();
                 let resid = (ek - e * ek.sin() - m).rem_euclid(std::f64::consts::TAU);
                 assert!(resid.min(std::f64::consts::TAU - resid) < 1e-13, "e {e} m {m}");
+            }
+        }
+    }
+
+    /// The accepted iterate (by either stopping rule of `kepler_newton`) is Newton's fixed point with library
+    /// sin/cos to 10⁻¹⁵ rad, and its sin/cos are those of E to 10⁻¹⁵, over GPS eccentricities and whole orbits.
+    #[test]
+    fn kepler_iterate_is_the_converged_root() {
+        for &e in &[0.0, 0.002, 0.01, 0.02, 0.03] {
+            for i in 0..2000 {
+                let m = -3.14 + i as f64 * 0.00314;
+                let (ek, s, c) = eccentric_anomaly_sin_cos(m, e).unwrap();
+                let mut r = m;
+                for _ in 0..50 {
+                    r -= (r - e * r.sin() - m) / (1.0 - e * r.cos());
+                }
+                assert!((ek - r).abs() < 1e-15, "e {e} M {m}: {ek} vs {r}");
+                assert!((s - ek.sin()).abs() < 1e-15 && (c - ek.cos()).abs() < 1e-15, "e {e} M {m}");
             }
         }
     }
