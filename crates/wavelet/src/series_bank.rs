@@ -55,6 +55,16 @@
 //! body keeps the lanes together (`lanes::keep_lanes_together`); `if a < b { a } else { b }` on 8 lanes compiled
 //! to compare + blend instead of `vminpd` inside the networks (1 280 instead of 640 instructions per chunk),
 //! hence the explicit `vminpd`/`vmaxpd` of `Lanes::min_in`/`max_in` in the AVX builds.
+//!
+//! Measured and not kept (session 6): the estimator's certificate (`lambda_bound`) in the bank, leaving out the network
+//! of level 1 or 2 when every lane of the evaluation is certified (lane-wise M, `median_floor` and a compare + subtract
+//! count of `|d| < t` per register, ≈ 215 instructions per level and evaluation with explicit AVX2, same bits, all 8
+//! UPC outputs byte-identical). The networks run unless all eight lanes certify: on UPC L1+L2 (14 132 evaluations, 3.9
+//! per epoch) level 1 was left out in 36.6 % of the evaluations, level 2 in 59.2 % (most lanes certify level 1 in
+//! 82–98 % of their evaluations, a group of 7 series in 39–55 %). Callgrind of [`SeriesBank::flush`]: 106.6 M → 107.6 M
+//! instructions (29.6 k → 29.9 k per epoch; inlined, LLVM rearranged the rest of the evaluation: 109.9 M); epoch bench
+//! WAV L1+L2, eight alternating runs each, median 22.1–23.2 µs before, 22.0–23.9 µs after. Even skipping every level-1
+//! and level-2 network would save an estimated ≈ 1.1 k instructions per evaluation, ≈ 4 k per epoch.
 
 use crate::default_form::empty_sum;
 use crate::error::WaveletError;

@@ -163,3 +163,95 @@ fn other_configurations_are_refused() {
     cfg.rule.scope = ThresholdScope::Finest;
     assert!(SeriesBank::new(cfg, 4).unwrap().is_none());
 }
+
+/// A bank of one chunk (8 lanes) and its estimators fed `sample(step, lane, rng)` for `steps` epochs, every
+/// estimate compared bit for bit; returns the number of estimates compared.
+fn run_chunk(
+    kind: ThresholdKind,
+    mode: EstimatorMode,
+    build: usize,
+    steps: usize,
+    sample: &mut dyn FnMut(usize, usize, &mut Rng) -> f64,
+) -> usize {
+    let cfg = config(kind, mode);
+    let mut bank = match build {
+        1 => SeriesBank::new_baseline(cfg.clone(), 8),
+        2 => SeriesBank::new_avx512(cfg.clone(), 8),
+        _ => SeriesBank::new(cfg.clone(), 8),
+    }
+    .unwrap()
+    .expect("the default configuration's shape");
+    let mut ests: Vec<SlidingEstimator> = (0..8).map(|_| SlidingEstimator::new(cfg.clone()).unwrap()).collect();
+    let mut r = Rng(0x1234_5678 + build as u64);
+    let mut want = [None; 8];
+    let mut compared = 0;
+    for step in 0..steps {
+        for (lane, est) in ests.iter_mut().enumerate() {
+            let v = sample(step, lane, &mut r);
+            bank.stage(lane, v);
+            want[lane] = est.push(v);
+        }
+        bank.flush();
+        for (lane, want) in want.iter().enumerate() {
+            let got = bank.last_estimate(lane);
+            let tag = format!("{kind:?} {mode:?} build {build} lane {lane} step {step}");
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{tag}");
+            compared += want.is_some() as usize;
+        }
+    }
+    compared
+}
+
+/// Gaussian-like noise (the sum of four uniforms, σ ≈ 0.58 · scale).
+fn noise(r: &mut Rng, scale: f64) -> f64 {
+    scale * (r.next() + r.next() + r.next() + r.next() - 2.0)
+}
+
+fn kinds_modes_builds() -> impl Iterator<Item = (ThresholdKind, EstimatorMode, usize)> {
+    [ThresholdKind::Soft, ThresholdKind::Hard].into_iter().flat_map(|k| {
+        [EstimatorMode::Paper, EstimatorMode::Causal].into_iter().flat_map(move |m| (0..3).map(move |b| (k, m, b)))
+    })
+}
+
+/// Estimates from the 64th sample on (paper) or the 65th (causal: the window before the push).
+fn estimates(mode: EstimatorMode, steps: usize) -> usize {
+    8 * (steps - if mode == EstimatorMode::Paper { 63 } else { 64 })
+}
+
+/// Noise in every lane (levels of different σ): the estimator usually certifies the λ of levels 1 and 2
+/// (`lambda_bound`: λ = +∞ without a median) while the bank takes the exact medians of its networks; both
+/// thresholds give `+0.0` for every read coefficient, soft (`|c| ≤ λ`) and hard (`|c| < λ`): the same bits.
+#[test]
+fn noise_series_certified_by_the_estimator_give_the_same_bits() {
+    for (kind, mode, build) in kinds_modes_builds() {
+        let n = run_chunk(kind, mode, build, 1500, &mut |_, lane, r| {
+            1000.0 + 0.01 * lane as f64 + noise(r, 0.002 * (1 + lane) as f64)
+        });
+        assert_eq!(n, estimates(mode, 1500), "{kind:?} {mode:?} build {build}");
+    }
+}
+
+/// Spikes (≈ 400 σ) at the newest sample of all lanes, then of the even lanes only, every 16 epochs, and a lasting
+/// step in lane 3 every 128: the estimator's certificate fails for the lanes hit (their level-1 read
+/// coefficients exceed λ), holds for the others in the same chunk; the same bits throughout.
+#[test]
+fn spikes_and_steps_at_the_newest_samples_give_the_same_bits() {
+    for (kind, mode, build) in kinds_modes_builds() {
+        let hit = |step: usize, lane: usize| {
+            step >= 200 && step.is_multiple_of(16) && (step.is_multiple_of(32) || lane.is_multiple_of(2))
+        };
+        let mut level = [0.0; 8];
+        let n = run_chunk(kind, mode, build, 1500, &mut |step, lane, r| {
+            if lane == 3 && step.is_multiple_of(128) {
+                level[lane] += 0.3;
+            }
+            let spike = match (hit(step, lane), step.is_multiple_of(64)) {
+                (false, _) => 0.0,
+                (true, true) => -0.5,
+                (true, false) => 0.5,
+            };
+            500.0 + level[lane] + spike + noise(r, 0.002)
+        });
+        assert_eq!(n, estimates(mode, 1500), "{kind:?} {mode:?} build {build}");
+    }
+}
