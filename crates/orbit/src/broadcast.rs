@@ -371,6 +371,25 @@ pub(crate) fn sat_state_validated(eph: &GpsEphemeris, c: &RecordConstants, t: Gp
 /// their states (independent chains the CPU overlaps; the same arithmetic, the same bits).
 #[inline]
 pub(crate) fn state_from_kepler(eph: &GpsEphemeris, c: &RecordConstants, t: GpsTime, k: &KeplerState) -> SatState {
+    state_from_kepler_near(eph, c, t, k, None).0
+}
+
+/// Largest |Ω_k − Ω_a|, rad, for which [`state_from_kepler_near`] turns the kept (sin Ω_a, cos Ω_a) instead of
+/// calling the library (≈ 40 s of the node's rate in the Earth-fixed frame, 7.3·10⁻⁵ rad/s).
+pub const NODE_NEAR_MAX_RAD: f64 = 0.003;
+
+/// [`state_from_kepler`] with the node's sin/cos from `node_near` = (Ω_a, sin Ω_a, cos Ω_a), a library
+/// evaluation kept from an earlier epoch of the same record, by angle addition with [`step_sin_cos`] of
+/// Ω_k − Ω_a when that is within [`NODE_NEAR_MAX_RAD`] (an ulp or two of the unit circle, ≈ 5·10⁻⁹ m on the
+/// orbit radius); else the library's. Also returns (Ω_k, sin Ω_k, cos Ω_k) when the library evaluated it (to keep).
+#[inline]
+pub(crate) fn state_from_kepler_near(
+    eph: &GpsEphemeris,
+    c: &RecordConstants,
+    t: GpsTime,
+    k: &KeplerState,
+    node_near: Option<&(f64, f64, f64)>,
+) -> (SatState, Option<(f64, f64, f64)>) {
     let e = eph.e;
     let (sin_e, cos_e) = (k.sin_ek, k.cos_ek);
     let one_minus_ecos = 1.0 - e * cos_e;
@@ -403,7 +422,16 @@ pub(crate) fn state_from_kepler(eph: &GpsEphemeris, c: &RecordConstants, t: GpsT
 
     let omega_k_dot = eph.omega_dot_rad_s - EARTH_ROTATION_RAD_S;
     let omega_k = eph.omega0_rad + omega_k_dot * k.tk_s - EARTH_ROTATION_RAD_S * eph.toe.tow_s();
-    let (so, co) = omega_k.sin_cos();
+    let (so, co, kept) = match node_near {
+        Some(&(omega_a, sa, ca)) if (omega_k - omega_a).abs() <= NODE_NEAR_MAX_RAD => {
+            let (so, co) = add_angle((sa, ca), step_sin_cos(omega_k - omega_a));
+            (so, co, None)
+        }
+        _ => {
+            let (so, co) = omega_k.sin_cos();
+            (so, co, Some((omega_k, so, co)))
+        }
+    };
 
     let x = xp * co - yp * ci * so;
     let y = xp * so + yp * ci * co;
@@ -414,7 +442,9 @@ pub(crate) fn state_from_kepler(eph: &GpsEphemeris, c: &RecordConstants, t: GpsT
     let vz = yp_dot * si + yp * ci * inc_dot;
 
     let (clock_bias_s, clock_drift) = clock_from(eph, t, k);
-    SatState { sat: eph.sat, pos_m: Ecef::new(x, y, z), vel_m_s: Ecef::new(vx, vy, vz), clock_bias_s, clock_drift }
+    let state =
+        SatState { sat: eph.sat, pos_m: Ecef::new(x, y, z), vel_m_s: Ecef::new(vx, vy, vz), clock_bias_s, clock_drift };
+    (state, kept)
 }
 
 #[cfg(test)]

@@ -39,6 +39,16 @@
 //! and the emission instants without `f64::round`'s library call ([`broadcast::add_seconds`]). Not bit-identical
 //! (a few ulps of the unit circle, ≤ 4·10⁻⁸ m against the table as written); the UPC `.pos` of `rtkwave solve`
 //! (L1, L1+L2, Standard and WAV) are identical but for one ratio printed 203.1 instead of 203.2.
+//!
+//! Kepler's equation of each satellite starts from a kept cold-started solution of the same record
+//! ([`broadcast::eccentric_anomaly_sin_cos_near`], within ≈ 20 s of mean motion of it; a new cold start, with its
+//! library sin/cos, beyond): the start's sin/cos by angle addition, one Newton iteration, accepted by the quadratic
+//! bound of `broadcast`'s Newton loop; the node's sin/cos likewise from a kept library evaluation
+//! (`state_from_kepler_near`, within ≈ 40 s of the node's rate). `fill` 11.0 k → 9.0 k instructions per epoch
+//! (callgrind, UPC L1+L2 WAV), one library sin/cos per satellite about every 20 epochs instead of two per
+//! epoch. States within ≈ 10⁻⁸ m of a fresh table's (test
+//! `cached_selections_give_the_fresh_tables`); the UPC `.pos` files differ from the cold-start ones only in
+//! last printed digits (a longitude by 10⁻⁹°, ratios by 0.1).
 
 use crate::emission::{check_pseudorange, emission_time_with, Emission};
 use crate::store::StableSelection;
@@ -131,6 +141,8 @@ struct KeplerStart {
     toe: GpsTime,
     m0_bits: u64,
     solution: broadcast::KeplerSolution,
+    /// The node's (Ω, sin Ω, cos Ω) of a library evaluation ([`broadcast`]'s `state_from_kepler_near`).
+    node: Option<(f64, f64, f64)>,
 }
 
 /// No entry for this PRN.
@@ -205,7 +217,9 @@ impl EpochStates {
                 continue;
             };
             if let Some(solution) = cold {
-                *start = Some(KeplerStart { toe: eph.toe, m0_bits: eph.m0_rad.to_bits(), solution });
+                // the node's kept sin/cos are of an angle, valid for any record (checked by distance when used)
+                let node = start.as_ref().and_then(|k| k.node);
+                *start = Some(KeplerStart { toe: eph.toe, m0_bits: eph.m0_rad.to_bits(), solution, node });
             }
             let slot = &mut self.index[obs.sat.prn as usize];
             if *slot == NOT_CACHED && self.entries.len() < NOT_CACHED as usize {
@@ -222,7 +236,13 @@ impl EpochStates {
             self.entries.push(CachedSat { t_ref, state, accel_m_s2: Ecef::zeros(), ephemeris: *eph });
         }
         for (e, (k, c)) in self.entries.iter_mut().zip(&self.kepler) {
-            e.state = broadcast::state_from_kepler(&e.ephemeris, c, e.t_ref, k);
+            let start = &mut self.kepler_starts[e.state.sat.prn as usize];
+            let node = start.as_ref().and_then(|s| s.node);
+            let (state, kept) = broadcast::state_from_kepler_near(&e.ephemeris, c, e.t_ref, k, node.as_ref());
+            if let (Some(kept), Some(s)) = (kept, start.as_mut()) {
+                s.node = Some(kept);
+            }
+            e.state = state;
             e.accel_m_s2 = ecef_acceleration_m_s2(&e.state.pos_m, &e.state.vel_m_s);
         }
     }
