@@ -260,7 +260,7 @@ impl DdEpoch {
     }
     /// The SD o−c of `sat` on `freq` and `kind`, m.
     pub fn sd(&self, sat: SatId, freq: FreqId, kind: DdKind) -> Option<&SdObs> {
-        self.sds.iter().find(|s| s.sat == sat && s.freq == freq && s.kind == kind)
+        self.sd_from(0, sat, freq, kind).map(|(_, s)| s)
     }
     /// [`Self::sd`] searching from index `hint` on (then from the start): with `hint` one past the previous
     /// find, a walk through the satellites in their order finds each at once (the SDs of a frequency are

@@ -304,8 +304,25 @@ pub(crate) fn kepler_validated_near(
     t: GpsTime,
     near: Option<&KeplerSolution>,
 ) -> Result<(KeplerState, Option<KeplerSolution>), OrbitError> {
+    kepler_from(eph, c.a_m, c.n_rad_s, t, near)
+}
+
+fn kepler_with(eph: &GpsEphemeris, a_m: f64, n_rad_s: f64, t: GpsTime) -> Result<KeplerState, OrbitError> {
+    kepler_from(eph, a_m, n_rad_s, t, None).map(|(k, _)| k)
+}
+
+/// Kepler's equation at `t`: M_k = M₀ + n t_k, then E_k from `near` ([`eccentric_anomaly_sin_cos_near`]) or
+/// cold; the cold solution is returned to be kept.
+fn kepler_from(
+    eph: &GpsEphemeris,
+    a_m: f64,
+    n_rad_s: f64,
+    t: GpsTime,
+    near: Option<&KeplerSolution>,
+) -> Result<(KeplerState, Option<KeplerSolution>), OrbitError> {
+    // t_k = t − t_oe; GpsTime is continuous across weeks, so no week-crossover fold is needed here.
     let tk_s = seconds_between(t, eph.toe);
-    let mk = eph.m0_rad + c.n_rad_s * tk_s;
+    let mk = eph.m0_rad + n_rad_s * tk_s;
     let not_converged = OrbitError::KeplerNotConverged { sat: eph.sat, toe: eph.toe, e: eph.e };
     let (sin_ek, cos_ek, kept) = match near.and_then(|n| eccentric_anomaly_sin_cos_near(mk, eph.e, n)) {
         Some((_, sin_ek, cos_ek)) => (sin_ek, cos_ek, None),
@@ -314,19 +331,7 @@ pub(crate) fn kepler_validated_near(
             (sin_ek, cos_ek, Some(KeplerSolution { mean_anomaly_rad: mk, e: eph.e, ek_rad: ek, sin_ek, cos_ek }))
         }
     };
-    Ok((KeplerState { tk_s, n_rad_s: c.n_rad_s, a_m: c.a_m, sin_ek, cos_ek }, kept))
-}
-
-fn kepler_with(eph: &GpsEphemeris, a_m: f64, n_rad_s: f64, t: GpsTime) -> Result<KeplerState, OrbitError> {
-    // t_k = t − t_oe; GpsTime is continuous across weeks, so no week-crossover fold is needed here.
-    let tk_s = seconds_between(t, eph.toe);
-    let mk = eph.m0_rad + n_rad_s * tk_s;
-    let (_, sin_ek, cos_ek) = eccentric_anomaly_sin_cos(mk, eph.e).ok_or(OrbitError::KeplerNotConverged {
-        sat: eph.sat,
-        toe: eph.toe,
-        e: eph.e,
-    })?;
-    Ok(KeplerState { tk_s, n_rad_s, a_m, sin_ek, cos_ek })
+    Ok((KeplerState { tk_s, n_rad_s, a_m, sin_ek, cos_ek }, kept))
 }
 
 fn clock_from(eph: &GpsEphemeris, t: GpsTime, k: &KeplerState) -> (f64, f64) {

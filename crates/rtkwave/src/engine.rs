@@ -400,21 +400,16 @@ impl Engine {
         let dt_s = self.last_time.map(|t0| rover.time.diff_s(t0)).unwrap_or(0.0).max(0.0);
         // The local frame only for the model whose process noise is given per ENU axis (the static and kinematic
         // models ignore it, `Prediction::enu_to_ecef`).
-        let enu_to_ecef = if self.cfg.mode == Mode::ConstantVelocity {
-            let rot = ecef_to_enu_rotation(&Geodetic::from_ecef(&spp.pos_m)).transpose();
-            [
-                [rot[(0, 0)], rot[(0, 1)], rot[(0, 2)]],
-                [rot[(1, 0)], rot[(1, 1)], rot[(1, 2)]],
-                [rot[(2, 0)], rot[(2, 1)], rot[(2, 2)]],
-            ]
-        } else {
-            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
-        };
-        let seed = match self.cfg.mode {
-            Mode::Kinematic => Some(spp.pos_m.into()),
-            _ => None,
-        };
-        if self.filter.predict(&mut state, &Prediction { dt_s, enu_to_ecef, position_seed_m: seed }).is_err() {
+        let mut prediction = Prediction::new(dt_s);
+        match self.cfg.mode {
+            Mode::ConstantVelocity => {
+                let rot = ecef_to_enu_rotation(&Geodetic::from_ecef(&spp.pos_m)).transpose();
+                prediction.enu_to_ecef = std::array::from_fn(|i| std::array::from_fn(|j| rot[(i, j)]));
+            }
+            Mode::Kinematic => prediction.position_seed_m = Some(spp.pos_m.into()),
+            Mode::Static => {}
+        }
+        if self.filter.predict(&mut state, &prediction).is_err() {
             self.state = Some(state);
             return EpochOutcome::FilterFailure;
         }

@@ -16,6 +16,8 @@
 //! lies within 1e-9 × (1 + max|x|) of its λ (rounding may put it on the other side: for a hard rule the estimate
 //! jumps there, for either rule the count may differ by one), which the test finds itself, skips and counts.
 
+mod common;
+use common::Rng;
 use proptest::prelude::*;
 use rtkwave_wavelet::threshold::{highpass_gains, MAD_NORMAL_CONSTANT};
 use rtkwave_wavelet::{
@@ -228,14 +230,8 @@ fn compare_rank1(cfg: EstimatorConfig, samples: &[f64]) -> Result<Rank1Stats, St
 }
 
 fn series(seed: u64, n: usize, scale: f64, gaps: bool) -> Vec<f64> {
-    // xorshift64*: deterministic and platform independent
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut next = move || {
-        s ^= s >> 12;
-        s ^= s << 25;
-        s ^= s >> 27;
-        (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut next = move || rng.next();
     (0..n)
         .map(|k| {
             let u = next();
@@ -343,19 +339,7 @@ fn default_pipeline_configuration_over_long_series() {
     // MultipathConfig::default() of the rtkwave crate: rbio3.5, τ = 64, 4 levels, periodization,
     // level-dependent soft threshold with MAD σ, paper window; and its causal/hold variant.
     for estimator_mode in [EstimatorMode::Paper, EstimatorMode::Causal] {
-        let cfg = EstimatorConfig {
-            window: 64,
-            wavelet: Wavelet::new("rbio3.5").unwrap(),
-            levels: 4,
-            mode: Mode::Periodization,
-            rule: ThresholdRule {
-                kind: ThresholdKind::Soft,
-                sigma: NoiseSigma::Mad,
-                scope: ThresholdScope::LevelDependent,
-            },
-            estimator_mode,
-            extrapolation: Extrapolation::Hold,
-        };
+        let cfg = common::default_config(ThresholdKind::Soft, estimator_mode, Extrapolation::Hold);
         let worst = compare(cfg.clone(), &series(7, 5000, 0.01, true)).unwrap();
         println!("{estimator_mode:?}: worst relative difference {worst:e}");
         let st = compare_rank1(cfg, &series(7, 5000, 0.01, true)).unwrap();
@@ -368,13 +352,8 @@ fn default_pipeline_configuration_over_long_series() {
 /// throughout (no drift), for the default configuration's soft rule and its hard variant, paper and causal.
 #[test]
 fn rank1_path_over_100000_updates_with_a_large_offset() {
-    let mut s = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = move || {
-        s ^= s >> 12;
-        s ^= s << 25;
-        s ^= s >> 27;
-        (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+    let mut next = move || rng.next() - 0.5;
     let x: Vec<f64> = (0..100_064)
         .map(|k| {
             if k % 25_000 == 12_345 {
@@ -386,15 +365,7 @@ fn rank1_path_over_100000_updates_with_a_large_offset() {
         .collect();
     for kind in [ThresholdKind::Soft, ThresholdKind::Hard] {
         for estimator_mode in [EstimatorMode::Paper, EstimatorMode::Causal] {
-            let cfg = EstimatorConfig {
-                window: 64,
-                wavelet: Wavelet::new("rbio3.5").unwrap(),
-                levels: 4,
-                mode: Mode::Periodization,
-                rule: ThresholdRule { kind, sigma: NoiseSigma::Mad, scope: ThresholdScope::LevelDependent },
-                estimator_mode,
-                extrapolation: Extrapolation::Hold,
-            };
+            let cfg = common::default_config(kind, estimator_mode, Extrapolation::Hold);
             let st = compare_rank1(cfg, &x).unwrap();
             println!("{kind:?} {estimator_mode:?}: {st:?}");
             assert!(st.estimates + st.near_threshold > 99_000);

@@ -42,18 +42,30 @@ impl Source {
     }
 }
 
-/// Runs `steps` epochs over lanes paired with estimators; returns the estimates compared.
-/// The build a bank runs: 0 the detected default (AVX2), 1 the baseline, 2 AVX-512 (where the CPU has it).
-fn run(kind: ThresholdKind, mode: EstimatorMode, build: usize, seed: u64, steps: usize) -> usize {
+/// A bank of `lanes` lanes in `build` (0 the detected default (AVX2), 1 the baseline, 2 AVX-512 where the CPU
+/// has it) and one estimator per lane, all of the default configuration with `kind` and `mode`.
+fn bank_and_estimators(
+    kind: ThresholdKind,
+    mode: EstimatorMode,
+    build: usize,
+    lanes: usize,
+) -> (SeriesBank, Vec<SlidingEstimator>) {
     let cfg = config(kind, mode);
-    let mut bank = match build {
-        1 => SeriesBank::new_baseline(cfg.clone(), 13),
-        2 => SeriesBank::new_avx512(cfg.clone(), 13),
-        _ => SeriesBank::new(cfg.clone(), 13),
+    let bank = match build {
+        1 => SeriesBank::new_baseline(cfg.clone(), lanes),
+        2 => SeriesBank::new_avx512(cfg.clone(), lanes),
+        _ => SeriesBank::new(cfg.clone(), lanes),
     }
     .unwrap()
     .expect("the default configuration's shape");
-    let mut ests: Vec<SlidingEstimator> = (0..13).map(|_| SlidingEstimator::new(cfg.clone()).unwrap()).collect();
+    let ests = (0..lanes).map(|_| SlidingEstimator::new(cfg.clone()).unwrap()).collect();
+    (bank, ests)
+}
+
+/// Runs `steps` epochs over lanes paired with estimators; returns the estimates compared.
+/// The build a bank runs: 0 the detected default (AVX2), 1 the baseline, 2 AVX-512 (where the CPU has it).
+fn run(kind: ThresholdKind, mode: EstimatorMode, build: usize, seed: u64, steps: usize) -> usize {
+    let (mut bank, mut ests) = bank_and_estimators(kind, mode, build, 13);
     let mut r = Rng(seed | 1);
     let mut sources: Vec<Source> =
         (0..13).map(|i| Source { pseudorange: i % 3 != 0, t: 100.0 * i as f64, last: 0.0 }).collect();
@@ -63,7 +75,7 @@ fn run(kind: ThresholdKind, mode: EstimatorMode, build: usize, seed: u64, steps:
         // lanes join mid-run
         if step % 700 == 350 && bank.lanes() < 29 {
             assert_eq!(bank.add_lane(), ests.len());
-            ests.push(SlidingEstimator::new(cfg.clone()).unwrap());
+            ests.push(SlidingEstimator::new(config(kind, mode)).unwrap());
             sources.push(Source { pseudorange: r.next() < 0.5, t: 0.0, last: 0.0 });
         }
         staged.clear();
@@ -173,15 +185,7 @@ fn run_chunk(
     steps: usize,
     sample: &mut dyn FnMut(usize, usize, &mut Rng) -> f64,
 ) -> usize {
-    let cfg = config(kind, mode);
-    let mut bank = match build {
-        1 => SeriesBank::new_baseline(cfg.clone(), 8),
-        2 => SeriesBank::new_avx512(cfg.clone(), 8),
-        _ => SeriesBank::new(cfg.clone(), 8),
-    }
-    .unwrap()
-    .expect("the default configuration's shape");
-    let mut ests: Vec<SlidingEstimator> = (0..8).map(|_| SlidingEstimator::new(cfg.clone()).unwrap()).collect();
+    let (mut bank, mut ests) = bank_and_estimators(kind, mode, build, 8);
     let mut r = Rng(0x1234_5678 + build as u64);
     let mut want = [None; 8];
     let mut compared = 0;
