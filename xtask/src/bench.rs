@@ -1,4 +1,4 @@
-//! `cargo xtask bench [--quick] [--skip-criterion] [--runs N] [--data DIR]`: the performance figures of
+//! `cargo xtask bench [--quick] [--skip-criterion] [--runs N] [--batch-repeats N] [--data DIR]`: the performance figures of
 //! issue #7, written into docs/PERFORMANCE.md.
 //!
 //! 1. Criterion benches of every layer, one after the other (the machine has 2 shared cores): rinex-io
@@ -11,7 +11,10 @@
 //!    and WAV (`--runs N` each, default 5): CPU time (user + system) and peak resident memory of the child from
 //!    `wait4`'s `rusage`, wall time, and the fix rate from the summary JSON (so a run that did nothing shows).
 //! 3. `rtkwave batch` on a manifest of 8 baselines (the UPC pair, L1/L1+L2 × Standard/WAV, twice) with
-//!    `RAYON_NUM_THREADS=1` and `=2`: the wall-time speed-up on two cores (issue bar ≥ 1.8). The baselines
+//!    `RAYON_NUM_THREADS=1` and `=2`, alternately, `--batch-repeats N` times each (default 15, `--quick` 3; a
+//!    batch takes 0.3–0.6 s): the wall-time speed-up on two cores (issue bar ≥ 1.8) from the best run of each.
+//!    The host's speed swings by up to 40 % within minutes, so a few runs rarely catch both thread counts
+//!    undisturbed: with 3 repeats the same binary read 1.49–1.80×. The baselines
 //!    name the same three files, which the batch parses once (`rtkwave::parsed_files`); the same batch over a
 //!    private copy of the two observation files per baseline (nothing shared, every baseline parses its own) is
 //!    measured as well and reported beside it.
@@ -73,7 +76,11 @@ pub fn run(args: &[String]) -> Result<bool, String> {
     let (whole, batch) = if upc.is_dir() {
         let bin = build_rtkwave()?;
         let whole = whole_process(&bin, &upc, runs)?;
-        let repeats = if quick { 1 } else { 3 };
+        let repeats: usize = match flag_value(args, "--batch-repeats") {
+            Some(v) => v.parse().map_err(|_| format!("--batch-repeats {v:?} is not a count"))?,
+            None if quick => 3,
+            None => 15,
+        };
         let batch: Vec<Batch> = [false, true]
             .into_iter()
             .map(|distinct| batch_speedup(&bin, &upc, repeats, distinct))
@@ -367,6 +374,8 @@ struct Batch {
     cpu_1_s: f64,
     cpu_2_s: f64,
     load_before: Option<f64>,
+    /// Runs of each thread count.
+    repeats: usize,
 }
 
 fn batch_speedup(bin: &Path, upc: &Path, repeats: usize, distinct_files: bool) -> Result<Option<Batch>, String> {
@@ -436,7 +445,16 @@ fn batch_speedup(bin: &Path, upc: &Path, repeats: usize, distinct_files: bool) -
         if distinct_files { " (own copies of the files)" } else { "" },
         wall_1_s / wall_2_s
     );
-    Ok(Some(Batch { baselines: n, distinct_files, wall_1_s, wall_2_s, cpu_1_s, cpu_2_s, load_before }))
+    Ok(Some(Batch {
+        baselines: n,
+        distinct_files,
+        wall_1_s,
+        wall_2_s,
+        cpu_1_s,
+        cpu_2_s,
+        load_before,
+        repeats: repeats.max(1),
+    }))
 }
 
 fn fmt_time_ns(ns: f64) -> String {
@@ -597,13 +615,14 @@ fn whole_process_block(whole: Option<&[WholeRun]>, batch: &[Batch], per_epoch: &
         let _ = writeln!(
             s,
             "`rtkwave batch` of {} baselines (the UPC pair, L1 and L1+L2, Standard and WAV, twice; {}), wall time \
-             (best of the runs, one and two threads alternately){}:",
+             (best of {} runs each, one and two threads alternately){}:",
             b.baselines,
             if b.distinct_files {
                 "each baseline names its own copy of the two observation files, so each parses its own"
             } else {
                 "all name the same three files, parsed once by the batch"
             },
+            b.repeats,
             b.load_before.map(|l| format!(", load average {l:.2} before the runs")).unwrap_or_default()
         );
         let _ = writeln!(s);

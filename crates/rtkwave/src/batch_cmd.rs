@@ -325,18 +325,49 @@ pub fn load_manifest(path: &Path) -> Result<Vec<(String, BaselineSpec)>, Error> 
     Ok(out)
 }
 
-/// A relative cost for the scheduling order: the size of the two observation files (the epochs and
-/// satellites to process), doubled for L1+L2 and for the wavelet strategy. Only the order matters.
-fn estimated_cost(spec: &BaselineSpec, dir: &Path) -> f64 {
-    let size = |p: &Option<PathBuf>| {
-        p.as_ref()
-            .map(|p| if p.is_absolute() { p.clone() } else { dir.join(p) })
-            .and_then(|p| std::fs::metadata(p).ok())
-            .map_or(0.0, |m| m.len() as f64)
+/// A relative cost for the scheduling order (only the order matters), in units of "an L1 Standard solve of one
+/// byte of observation text". The factors were measured on the UPC pair (`rtkwave batch` of the 8-baseline bench
+/// manifest, one thread; docs/PERFORMANCE.md, session 7):
+/// - a solve costs the size of the rover and base files, × 1.55 for L1+L2 and × 1.22 for the wavelet strategy
+///   (per baseline 42, 50, 65 and 85 ms for L1, L1 WAV, L1+L2, L1+L2 WAV; the engine's epoch bench gives the
+///   same ratios);
+/// - a file the baseline reads itself (one not in `parsed`) adds ≈ 0.7 × its size for the parse (≈ 15 ms for one
+///   UPC file against 21 ms per file of the L1 Standard solve); a shared file was parsed before the baselines
+///   start and adds nothing;
+/// - sizes are scaled to text: × 3 for a gzip or Unix-compressed file (2.97 for the UPC files), × 3 for Hatanaka
+///   (CRINEX) compression.
+///
+/// The former factors (× 2 for L1+L2 and × 2 for WAV) ranked an L1 WAV baseline with an L1+L2 Standard one: on the
+/// bench manifest one worker drew both L1 WAV baselines and the other both L1+L2 ones, and the batch ended 31 ms
+/// after the first worker ran dry (of ≈ 290 ms).
+fn estimated_cost(spec: &BaselineSpec, dir: &Path, parsed: &ParsedFiles) -> f64 {
+    const PARSE_PER_SOLVE: f64 = 0.7;
+    let solve_factor = if spec.freq.as_deref() == Some("l1l2") { 1.55 } else { 1.0 }
+        * if spec.multipath.as_deref() == Some("wavelet") { 1.22 } else { 1.0 };
+    let mut cost = 0.0;
+    for p in [&spec.rover, &spec.base].into_iter().flatten() {
+        let p = if p.is_absolute() { p.clone() } else { dir.join(p) };
+        let bytes = std::fs::metadata(&p).map_or(0.0, |m| m.len() as f64) * text_per_file_byte(&p);
+        cost += bytes * solve_factor;
+        if !parsed.holds(FileKind::Observation, &p) {
+            cost += bytes * PARSE_PER_SOLVE;
+        }
+    }
+    cost
+}
+
+/// Bytes of RINEX text per byte of the file at `path`, from its name (see [`estimated_cost`]): × 3 for `.gz`/`.Z`,
+/// × 3 for CRINEX (`.crx`, or the RINEX 2 short name's type letter `d`: `ssssdddf.yyd`).
+fn text_per_file_byte(path: &Path) -> f64 {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    let (stem, compressed) = match name.rsplit_once('.') {
+        Some((stem, "gz" | "z")) => (stem, 3.0),
+        _ => (name.as_str(), 1.0),
     };
-    let dual = if spec.freq.as_deref() == Some("l1l2") { 2.0 } else { 1.0 };
-    let wav = if spec.multipath.as_deref() == Some("wavelet") { 2.0 } else { 1.0 };
-    (size(&spec.rover) + size(&spec.base)) * dual * wav
+    let ext = stem.rsplit_once('.').map_or("", |(_, e)| e);
+    let rinex2_crinex = ext.len() == 3 && ext.ends_with('d') && ext[..2].bytes().all(|b| b.is_ascii_digit());
+    let hatanaka = if ext == "crx" || rinex2_crinex { 3.0 } else { 1.0 };
+    compressed * hatanaka
 }
 
 /// One baseline's `rtkwave solve` arguments, from its manifest entry (the same parser and checks as the command
@@ -386,36 +417,39 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
     let dir = args.manifest.parent().map(Path::to_path_buf).unwrap_or_default();
     let out_dir = args.out_dir.clone().unwrap_or_else(|| dir.clone());
     std::fs::create_dir_all(&out_dir).map_err(|e| Error::Argument(format!("{}: {e}", out_dir.display())))?;
-    // Longest first, then each worker takes the next baseline as it becomes free (greedy list scheduling of
-    // the sorted list, "LPT"): with the plain halving split of `par_iter` two long baselines in one half ran
-    // one after the other while the other thread idled.
-    let mut order: Vec<usize> = (0..baselines.len()).collect();
-    order.sort_by(|&a, &b| estimated_cost(&baselines[b].1, &dir).total_cmp(&estimated_cost(&baselines[a].1, &dir)));
     let args_of: Vec<Result<SolveArgs, String>> =
         baselines.iter().map(|(name, spec)| solve_args(name, spec, &dir, &out_dir)).collect();
     let work = |to_commit: &mpsc::Sender<(usize, Vec<Staged>)>| -> Vec<BaselineResult> {
         // Files several baselines name (a common base, the navigation file), parsed once and in parallel.
         let parsed = shared_inputs(&args_of);
+        // Longest first, then each worker takes the next baseline as it becomes free (greedy list scheduling of
+        // the sorted list, "LPT"): with the plain halving split of `par_iter` two long baselines in one half ran
+        // one after the other while the other thread idled.
+        let cost: Vec<f64> = baselines.iter().map(|(_, spec)| estimated_cost(spec, &dir, &parsed)).collect();
+        let mut order: Vec<usize> = (0..baselines.len()).collect();
+        order.sort_by(|&a, &b| cost[b].total_cmp(&cost[a]));
         let next = AtomicUsize::new(0);
         let slots: Vec<Mutex<Option<BaselineResult>>> = baselines.iter().map(|_| Mutex::new(None)).collect();
         rayon::scope(|s| {
             for _ in 0..rayon::current_num_threads().min(baselines.len()) {
-                s.spawn(|_| loop {
-                    let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                    let name = &baselines[k].0;
-                    let t0 = Instant::now();
-                    let summary = solve_one(&args_of[k], &parsed).map(|(summary, staged)| {
-                        // A closed channel (the committer gone) drops the staged files: reported below.
-                        let _ = to_commit.send((k, staged));
-                        summary
-                    });
-                    let r = BaselineResult { name: name.clone(), summary, wall_s: t0.elapsed().as_secs_f64() };
-                    if let Ok(mut slot) = slots[k].lock() {
-                        *slot = Some(r);
+                s.spawn(|_| {
+                    while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+                        let name = &baselines[k].0;
+                        let t0 = Instant::now();
+                        let summary = solve_one(&args_of[k], &parsed).map(|(summary, staged)| {
+                            // A closed channel (the committer gone) drops the staged files: reported below.
+                            let _ = to_commit.send((k, staged));
+                            summary
+                        });
+                        let r = BaselineResult { name: name.clone(), summary, wall_s: t0.elapsed().as_secs_f64() };
+                        if let Ok(mut slot) = slots[k].lock() {
+                            *slot = Some(r);
+                        }
                     }
                 });
             }
         });
+        parsed.release_in_background();
         slots
             .into_iter()
             .zip(&baselines)
@@ -523,5 +557,50 @@ mod tests {
         assert_eq!(a.manifest, PathBuf::from("m.toml"));
         assert_eq!(a.threads, Some(2));
         assert_eq!(a.out_dir, Some(PathBuf::from("o")));
+    }
+
+    /// The scheduling order is the measured cost order (42 < 50 < 65 < 85 ms for L1, L1 WAV, L1+L2, L1+L2 WAV on
+    /// the UPC pair): L1 WAV below L1+L2 Standard, which the former × 2 / × 2 factors tied; a file the baseline
+    /// parses itself costs more than a shared one; compressed files count by their text.
+    #[test]
+    fn estimated_cost_follows_measured_order() {
+        let dir = std::env::temp_dir().join(format!("rtkwave-batch-cost-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (f, n) in [("r.obs", 3000), ("b.obs", 3000), ("r.obs.gz", 1000), ("b.obs.gz", 1000)] {
+            std::fs::write(dir.join(f), vec![b' '; n]).unwrap();
+        }
+        let spec = |rover: &str, base: &str, freq: &str, mp: &str| BaselineSpec {
+            rover: Some(rover.into()),
+            base: Some(base.into()),
+            freq: Some(freq.into()),
+            multipath: Some(mp.into()),
+            ..BaselineSpec::default()
+        };
+        let none = ParsedFiles::none();
+        let c = |s: &BaselineSpec| estimated_cost(s, &dir, &none);
+        let l1 = c(&spec("r.obs", "b.obs", "l1", "none"));
+        let l1_wav = c(&spec("r.obs", "b.obs", "l1", "wavelet"));
+        let l1l2 = c(&spec("r.obs", "b.obs", "l1l2", "none"));
+        let l1l2_wav = c(&spec("r.obs", "b.obs", "l1l2", "wavelet"));
+        assert!(l1 < l1_wav && l1_wav < l1l2 && l1l2 < l1l2_wav, "{l1} {l1_wav} {l1l2} {l1l2_wav}");
+        // 1 000 gzip bytes stand for 3 000 bytes of text.
+        assert_eq!(c(&spec("r.obs.gz", "b.obs.gz", "l1", "none")), l1);
+        assert_eq!(l1, 6000.0 * (1.0 + 0.7));
+        // A shared base (parsed up front) leaves only its solve.
+        let sim = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../testdata/sim/s1");
+        let base = sim.join("base.rnx.gz");
+        let named = vec![(FileKind::Observation, base.clone()), (FileKind::Observation, base.clone())];
+        let parsed = ParsedFiles::read_shared(&named);
+        assert!(parsed.holds(FileKind::Observation, &base) && !parsed.holds(FileKind::Navigation, &base));
+        let own = estimated_cost(&spec("rover.rnx.gz", "base.rnx.gz", "l1", "none"), &sim, &none);
+        let shared = estimated_cost(&spec("rover.rnx.gz", "base.rnx.gz", "l1", "none"), &sim, &parsed);
+        let base_text = std::fs::metadata(&base).unwrap().len() as f64 * 3.0;
+        assert!((own - shared - 0.7 * base_text).abs() < 1e-6 * own, "{own} {shared} {base_text}");
+        assert_eq!(text_per_file_byte(Path::new("UPC10770.11d")), 3.0);
+        assert_eq!(text_per_file_byte(Path::new("UPC10770.11d.Z")), 9.0);
+        assert_eq!(text_per_file_byte(Path::new("ABMF00GLP_R_20240010000_01D_30S_MO.crx.gz")), 9.0);
+        assert_eq!(text_per_file_byte(Path::new("UPC10770.11o")), 1.0);
+        assert_eq!(text_per_file_byte(Path::new("brdc0770.11n")), 1.0);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

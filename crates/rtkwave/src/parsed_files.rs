@@ -90,6 +90,26 @@ impl ParsedFiles {
         self.len() == 0
     }
 
+    /// Frees the held files on a thread of its own and returns at once (inline if no thread can be started).
+    /// Freeing is one `free` per satellite record: 6–10 ms for the two UPC files (≈ 80 k records, long out of
+    /// cache), which `rtkwave batch` would otherwise spend after its last baseline, with every other worker idle;
+    /// when the process ends first, the kernel takes the memory back whole.
+    pub fn release_in_background(self) {
+        if self.is_empty() {
+            return;
+        }
+        // On failure the closure, and with it `self`, is dropped here.
+        let _ = std::thread::Builder::new().name("rtkwave-release".into()).spawn(move || drop(self));
+    }
+
+    /// True when a file of `kind` at `path` (matched by canonical path) is held.
+    pub fn holds(&self, kind: FileKind, path: &Path) -> bool {
+        match kind {
+            FileKind::Observation => self.held(&self.obs, path).is_some(),
+            FileKind::Navigation => self.held(&self.nav, path).is_some(),
+        }
+    }
+
     /// The observation file at `path`: the parsed one if held, else read now.
     pub fn obs(&self, path: &Path) -> Result<Arc<ObsFile>, RinexIoError> {
         if let Some(f) = self.held(&self.obs, path) {
