@@ -6,6 +6,7 @@ use rtkwave::cli::{Cli, Command};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Spp(args) => rtkwave::spp_cmd::run(args).map(|run| {
@@ -59,6 +60,34 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("rtkwave: error: {e}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// Keeps memory that the process frees for its own reuse instead of handing it back to the kernel.
+///
+/// glibc's allocator unmaps a freed block above its mmap threshold (128 KiB, raised as blocks are freed) and
+/// trims the heap above its trim threshold; the next allocation of that size then faults in fresh pages, which
+/// the kernel zeroes (≈ 3 µs per 4 KiB page on the 2-core VMs: `clear_page_erms` was 3.6 % of an 8-baseline
+/// `rtkwave batch`). A run parses its files into buffers of megabytes, and a batch builds and drops one engine and
+/// one output per baseline, so the same sizes come back again and again. With both thresholds raised (mmap at
+/// 32 MiB, glibc's largest, trim at 256 MiB) the memory is reused: on the 1 h UPC L1+L2 WAV solve 6 261 → 4 845
+/// page faults and 0.122 → 0.117 s of CPU (min of 10, peak RSS 26.1 → 27.2 MB); on the 8-baseline batch bench
+/// 9 039 → 7 098 faults with two threads, 0.290 → 0.274 s wall (min of 20; docs/PERFORMANCE.md, session 7). The
+/// peak is unchanged (memory is retained at it, not grown beyond it). Other platforms and C libraries: nothing.
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        const M_TRIM_THRESHOLD: i32 = -1;
+        const M_MMAP_THRESHOLD: i32 = -3;
+        extern "C" {
+            fn mallopt(param: i32, value: i32) -> i32;
+        }
+        // SAFETY: `mallopt` only sets allocator parameters; it is called before any other thread exists. A
+        // refused value (return 0) leaves glibc's default, which is correct, only slower.
+        unsafe {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+            mallopt(M_TRIM_THRESHOLD, 256 << 20);
         }
     }
 }
