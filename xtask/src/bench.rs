@@ -379,6 +379,7 @@ struct Batch {
 }
 
 fn batch_speedup(bin: &Path, upc: &Path, repeats: usize, distinct_files: bool) -> Result<Option<Batch>, String> {
+    let repeats = repeats.max(1);
     let dir = std::env::temp_dir().join(format!("rtkwave-batch-bench-{}-{distinct_files}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let mut manifest = String::from("# cargo xtask bench: 8 baselines of the glab UPC pair\n");
@@ -429,7 +430,7 @@ fn batch_speedup(bin: &Path, upc: &Path, repeats: usize, distinct_files: bool) -
     // One and two threads alternately, the best of each: other work on the shared machine only ever slows a
     // run down, so the minimum is the figure least disturbed by it.
     let (mut wall_1_s, mut wall_2_s, mut cpu_1_s, mut cpu_2_s) = (f64::INFINITY, f64::INFINITY, 0.0, 0.0);
-    for _ in 0..repeats.max(1) {
+    for _ in 0..repeats {
         let u1 = run_once("1")?;
         if u1.wall_s < wall_1_s {
             (wall_1_s, cpu_1_s) = (u1.wall_s, u1.cpu_s);
@@ -445,16 +446,7 @@ fn batch_speedup(bin: &Path, upc: &Path, repeats: usize, distinct_files: bool) -
         if distinct_files { " (own copies of the files)" } else { "" },
         wall_1_s / wall_2_s
     );
-    Ok(Some(Batch {
-        baselines: n,
-        distinct_files,
-        wall_1_s,
-        wall_2_s,
-        cpu_1_s,
-        cpu_2_s,
-        load_before,
-        repeats: repeats.max(1),
-    }))
+    Ok(Some(Batch { baselines: n, distinct_files, wall_1_s, wall_2_s, cpu_1_s, cpu_2_s, load_before, repeats }))
 }
 
 fn fmt_time_ns(ns: f64) -> String {

@@ -383,18 +383,27 @@ pub(crate) fn state_from_kepler(eph: &GpsEphemeris, c: &RecordConstants, t: GpsT
 /// calling the library (≈ 40 s of the node's rate in the Earth-fixed frame, 7.3·10⁻⁵ rad/s).
 pub const NODE_NEAR_MAX_RAD: f64 = 0.003;
 
-/// [`state_from_kepler`] with the node's sin/cos from `node_near` = (Ω_a, sin Ω_a, cos Ω_a), a library
-/// evaluation kept from an earlier epoch of the same record, by angle addition with [`step_sin_cos`] of
-/// Ω_k − Ω_a when that is within [`NODE_NEAR_MAX_RAD`] (an ulp or two of the unit circle, ≈ 5·10⁻⁹ m on the
-/// orbit radius); else the library's. Also returns (Ω_k, sin Ω_k, cos Ω_k) when the library evaluated it (to keep).
+/// A library evaluation of the node's sine and cosine, kept to turn later ones from ([`state_from_kepler_near`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct NodeSinCos {
+    /// Longitude of the ascending node Ω_k, rad.
+    pub(crate) omega_rad: f64,
+    pub(crate) sin: f64,
+    pub(crate) cos: f64,
+}
+
+/// [`state_from_kepler`] with the node's sin/cos from `node_near` (Ω_a and its sin/cos), a library evaluation
+/// kept from an earlier epoch, by angle addition with [`step_sin_cos`] of Ω_k − Ω_a when that is within
+/// [`NODE_NEAR_MAX_RAD`] (an ulp or two of the unit circle, ≈ 5·10⁻⁹ m on the orbit radius); else the library's.
+/// Also returns Ω_k with its sin/cos when the library evaluated them (to keep).
 #[inline]
 pub(crate) fn state_from_kepler_near(
     eph: &GpsEphemeris,
     c: &RecordConstants,
     t: GpsTime,
     k: &KeplerState,
-    node_near: Option<&(f64, f64, f64)>,
-) -> (SatState, Option<(f64, f64, f64)>) {
+    node_near: Option<&NodeSinCos>,
+) -> (SatState, Option<NodeSinCos>) {
     let e = eph.e;
     let (sin_e, cos_e) = (k.sin_ek, k.cos_ek);
     let one_minus_ecos = 1.0 - e * cos_e;
@@ -428,13 +437,13 @@ pub(crate) fn state_from_kepler_near(
     let omega_k_dot = eph.omega_dot_rad_s - EARTH_ROTATION_RAD_S;
     let omega_k = eph.omega0_rad + omega_k_dot * k.tk_s - EARTH_ROTATION_RAD_S * eph.toe.tow_s();
     let (so, co, kept) = match node_near {
-        Some(&(omega_a, sa, ca)) if (omega_k - omega_a).abs() <= NODE_NEAR_MAX_RAD => {
-            let (so, co) = add_angle((sa, ca), step_sin_cos(omega_k - omega_a));
+        Some(a) if (omega_k - a.omega_rad).abs() <= NODE_NEAR_MAX_RAD => {
+            let (so, co) = add_angle((a.sin, a.cos), step_sin_cos(omega_k - a.omega_rad));
             (so, co, None)
         }
         _ => {
             let (so, co) = omega_k.sin_cos();
-            (so, co, Some((omega_k, so, co)))
+            (so, co, Some(NodeSinCos { omega_rad: omega_k, sin: so, cos: co }))
         }
     };
 

@@ -141,8 +141,8 @@ struct KeplerStart {
     toe: GpsTime,
     m0_bits: u64,
     solution: broadcast::KeplerSolution,
-    /// The node's (Ω, sin Ω, cos Ω) of a library evaluation ([`broadcast`]'s `state_from_kepler_near`).
-    node: Option<(f64, f64, f64)>,
+    /// The node's sin/cos of a library evaluation ([`broadcast`]'s `state_from_kepler_near`).
+    node: Option<broadcast::NodeSinCos>,
 }
 
 /// No entry for this PRN.

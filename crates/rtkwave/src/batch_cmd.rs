@@ -40,6 +40,7 @@
 //! journal commit carrying several files. A failed commit fails that baseline, naming the file.
 
 use crate::cli::{Cli, Command};
+use crate::config::{Freq, MultipathMethod};
 use crate::output::{commit, write_atomic, Staged};
 use crate::parsed_files::{FileKind, ParsedFiles};
 use crate::solve_cmd::SolveArgs;
@@ -340,16 +341,21 @@ pub fn load_manifest(path: &Path) -> Result<Vec<(String, BaselineSpec)>, Error> 
 /// The former factors (× 2 for L1+L2 and × 2 for WAV) ranked an L1 WAV baseline with an L1+L2 Standard one: on the
 /// bench manifest one worker drew both L1 WAV baselines and the other both L1+L2 ones, and the batch ended 31 ms
 /// after the first worker ran dry (of ≈ 290 ms).
-fn estimated_cost(spec: &BaselineSpec, dir: &Path, parsed: &ParsedFiles) -> f64 {
+///
+/// The options are those the baseline's solve runs with (`SolveArgs::config`: the command line over the
+/// `config` file), the paths those it reads; a baseline whose arguments do not parse costs nothing (it fails
+/// at once).
+fn estimated_cost(args: &Result<SolveArgs, String>, parsed: &ParsedFiles) -> f64 {
     const PARSE_PER_SOLVE: f64 = 0.7;
-    let solve_factor = if spec.freq.as_deref() == Some("l1l2") { 1.55 } else { 1.0 }
-        * if spec.multipath.as_deref() == Some("wavelet") { 1.22 } else { 1.0 };
+    let Ok(args) = args else { return 0.0 };
+    let cfg = args.config().unwrap_or_default();
+    let solve_factor = if cfg.freq == Freq::L1l2 { 1.55 } else { 1.0 }
+        * if cfg.multipath.method == MultipathMethod::Wavelet { 1.22 } else { 1.0 };
     let mut cost = 0.0;
-    for p in [&spec.rover, &spec.base].into_iter().flatten() {
-        let p = if p.is_absolute() { p.clone() } else { dir.join(p) };
-        let bytes = std::fs::metadata(&p).map_or(0.0, |m| m.len() as f64) * text_per_file_byte(&p);
+    for p in [&args.run.rover, &args.run.base] {
+        let bytes = std::fs::metadata(p).map_or(0.0, |m| m.len() as f64) * text_per_file_byte(p);
         cost += bytes * solve_factor;
-        if !parsed.holds(FileKind::Observation, &p) {
+        if !parsed.holds(FileKind::Observation, p) {
             cost += bytes * PARSE_PER_SOLVE;
         }
     }
@@ -425,7 +431,7 @@ pub fn run(args: &BatchArgs) -> Result<BatchRun, Error> {
         // Longest first, then each worker takes the next baseline as it becomes free (greedy list scheduling of
         // the sorted list, "LPT"): with the plain halving split of `par_iter` two long baselines in one half ran
         // one after the other while the other thread idled.
-        let cost: Vec<f64> = baselines.iter().map(|(_, spec)| estimated_cost(spec, &dir, &parsed)).collect();
+        let cost: Vec<f64> = args_of.iter().map(|a| estimated_cost(a, &parsed)).collect();
         let mut order: Vec<usize> = (0..baselines.len()).collect();
         order.sort_by(|&a, &b| cost[b].total_cmp(&cost[a]));
         let next = AtomicUsize::new(0);
@@ -569,31 +575,40 @@ mod tests {
         for (f, n) in [("r.obs", 3000), ("b.obs", 3000), ("r.obs.gz", 1000), ("b.obs.gz", 1000)] {
             std::fs::write(dir.join(f), vec![b' '; n]).unwrap();
         }
-        let spec = |rover: &str, base: &str, freq: &str, mp: &str| BaselineSpec {
-            rover: Some(rover.into()),
-            base: Some(base.into()),
-            freq: Some(freq.into()),
-            multipath: Some(mp.into()),
-            ..BaselineSpec::default()
+        // The arguments of the solve each manifest entry becomes (paths relative to `dir`).
+        let args = |dir: &Path, rover: &str, base: &str, freq: &str, mp: &str| {
+            let spec = BaselineSpec {
+                rover: Some(rover.into()),
+                base: Some(base.into()),
+                nav: Some("brdc.n".into()),
+                base_pos: Some([4789013.0077, 176610.1555, 4195034.8091]),
+                freq: Some(freq.into()),
+                multipath: Some(mp.into()),
+                ..BaselineSpec::default()
+            };
+            solve_args("b", &spec, dir, dir)
         };
         let none = ParsedFiles::none();
-        let c = |s: &BaselineSpec| estimated_cost(s, &dir, &none);
-        let l1 = c(&spec("r.obs", "b.obs", "l1", "none"));
-        let l1_wav = c(&spec("r.obs", "b.obs", "l1", "wavelet"));
-        let l1l2 = c(&spec("r.obs", "b.obs", "l1l2", "none"));
-        let l1l2_wav = c(&spec("r.obs", "b.obs", "l1l2", "wavelet"));
+        let c =
+            |rover: &str, base: &str, freq: &str, mp: &str| estimated_cost(&args(&dir, rover, base, freq, mp), &none);
+        let l1 = c("r.obs", "b.obs", "l1", "none");
+        let l1_wav = c("r.obs", "b.obs", "l1", "wavelet");
+        let l1l2 = c("r.obs", "b.obs", "l1l2", "none");
+        let l1l2_wav = c("r.obs", "b.obs", "l1l2", "wavelet");
         assert!(l1 < l1_wav && l1_wav < l1l2 && l1l2 < l1l2_wav, "{l1} {l1_wav} {l1l2} {l1l2_wav}");
         // 1 000 gzip bytes stand for 3 000 bytes of text.
-        assert_eq!(c(&spec("r.obs.gz", "b.obs.gz", "l1", "none")), l1);
+        assert_eq!(c("r.obs.gz", "b.obs.gz", "l1", "none"), l1);
         assert_eq!(l1, 6000.0 * (1.0 + 0.7));
+        // Arguments that do not parse cost nothing.
+        assert_eq!(estimated_cost(&Err("bad".into()), &none), 0.0);
         // A shared base (parsed up front) leaves only its solve.
         let sim = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../testdata/sim/s1");
         let base = sim.join("base.rnx.gz");
         let named = vec![(FileKind::Observation, base.clone()), (FileKind::Observation, base.clone())];
         let parsed = ParsedFiles::read_shared(&named);
         assert!(parsed.holds(FileKind::Observation, &base) && !parsed.holds(FileKind::Navigation, &base));
-        let own = estimated_cost(&spec("rover.rnx.gz", "base.rnx.gz", "l1", "none"), &sim, &none);
-        let shared = estimated_cost(&spec("rover.rnx.gz", "base.rnx.gz", "l1", "none"), &sim, &parsed);
+        let sim_args = args(&sim, "rover.rnx.gz", "base.rnx.gz", "l1", "none");
+        let (own, shared) = (estimated_cost(&sim_args, &none), estimated_cost(&sim_args, &parsed));
         let base_text = std::fs::metadata(&base).unwrap().len() as f64 * 3.0;
         assert!((own - shared - 0.7 * base_text).abs() < 1e-6 * own, "{own} {shared} {base_text}");
         assert_eq!(text_per_file_byte(Path::new("UPC10770.11d")), 3.0);
